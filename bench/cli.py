@@ -1,0 +1,84 @@
+"""``avatar-bench``: one sub-command per module.
+
+Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int`` (the exit code). Errors of the project's exception trees are printed as one
+line on stderr with exit code 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# command name -> module; a module that does not exist yet is left out of the CLI.
+COMMANDS: dict[str, str] = {
+    "demo": "bench.cmd_demo",
+    "adapt": "bench.cmd_adapt",
+    "render": "bench.cmd_render",
+    "perf": "bench.perf",
+    "check-pair": "bench.cmd_check_pair",
+    "generate": "bench.cmd_generate",
+    "fit-scene": "bench.cmd_fit_scene",
+    "convert": "bench.cmd_convert",
+    "inspect": "bench.cmd_inspect",
+    "corpus": "bench.cmd_corpus",
+    "sweep": "bench.cmd_sweep",
+    "tune": "bench.cmd_tune",
+    "gate": "bench.cmd_gate",
+    "report": "bench.cmd_report",
+    "info": "bench.cmd_info",
+}
+
+
+def _known_errors() -> tuple[type[BaseException], ...]:
+    from adapter.errors import AdapterError
+    from mjcf_scenes.errors import SceneError
+
+    errs: list[type[BaseException]] = [AdapterError, SceneError]
+    try:
+        from bench.errors import BenchError
+
+        errs.append(BenchError)
+    except ImportError:
+        pass
+    return tuple(errs)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="avatar-bench",
+        description="Online avatar motion adaptation (Choi et al.) with a MuJoCo test-bench.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, modname in COMMANDS.items():
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as e:
+            if e.name == modname:
+                continue
+            raise
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args._run(args) or 0)
+    except _known_errors() as e:
+        print(f"avatar-bench {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"avatar-bench {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Plausibility metrics: pure functions on arrays, each with its formula and unit."""
