@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -74,6 +75,18 @@ class Skeleton:
             out.append(j)
             j = int(self.parents[j])
         return out[::-1]
+
+    @cached_property
+    def levels(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """Joints grouped by depth (children, their parents), for level-batched FK."""
+        depth = np.zeros(self.n_joints, dtype=int)
+        for j in range(1, self.n_joints):
+            depth[j] = depth[self.parents[j]] + 1
+        out = []
+        for d in range(1, int(depth.max(initial=0)) + 1):
+            idx = np.nonzero(depth == d)[0]
+            out.append((idx, self.parents[idx]))
+        return tuple(out)
 
     def bone_lengths(self) -> np.ndarray:
         """Length (m) of the bone from each joint's parent to it (0 for the root)."""
@@ -158,11 +171,12 @@ def fk(skeleton: Skeleton, root_pos: np.ndarray, rotations: np.ndarray
     rot = np.empty(lead + (J, 3, 3))
     pos[..., 0, :] = root_pos
     rot[..., 0, :, :] = R_local[..., 0, :, :]
-    parents, offsets = skeleton.parents, skeleton.offsets
-    for j in range(1, J):
-        p = parents[j]
-        pos[..., j, :] = pos[..., p, :] + np.einsum("...ab,b->...a", rot[..., p, :, :], offsets[j])
-        rot[..., j, :, :] = rot[..., p, :, :] @ R_local[..., j, :, :]
+    offsets = skeleton.offsets
+    # one batched step per depth level: every joint of a level has its parent already done
+    for idx, par in skeleton.levels:
+        Rp = rot[..., par, :, :]
+        pos[..., idx, :] = pos[..., par, :] + (Rp @ offsets[idx][..., None])[..., 0]
+        rot[..., idx, :, :] = Rp @ R_local[..., idx, :, :]
     return pos, rot
 
 
