@@ -147,7 +147,7 @@ def test_invalid_variants_are_reported(local_xml: Path) -> None:
         make_variant(local_xml, object="stool", shift=(2.6, 0.8))  # onto the leg
     assert "'stool'" in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(VariantError, match="outside the room"):
-        make_variant(local_xml, size=-0.5)  # objects keep their size: the table leaves the room
+        make_variant(local_xml, size=-0.7)  # objects keep their size: the table leaves the room
     with pytest.raises(VariantError, match="no object named 'sofa'"):
         make_variant(local_xml, yaw_deg=10, object="sofa")
     with pytest.raises(VariantError, match="cut length"):
