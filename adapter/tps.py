@@ -147,6 +147,7 @@ class TPSMap:
         self.weights = np.ascontiguousarray(W[:n])  # (N, d) kernel weights w_i
         self.offset = W[n].copy()  # (d,) a_0
         self.linear = np.ascontiguousarray(W[n + 1 :])  # (d, d): f_lin(p) = p @ linear
+        self._point_weights = self.weights * (1.0 if kernel == "r" else 0.5)
 
     @property
     def n_control(self) -> int:
@@ -181,8 +182,18 @@ class TPSMap:
         return out
 
     def map_point(self, p: npt.ArrayLike) -> np.ndarray:
-        """One point (3,) -> (3,); same formula as ``map`` without the batch axis."""
-        return self.map(p)
+        """One point (3,) -> (3,): ``map`` without the batch axis, in fewer numpy calls."""
+        out = np.array(p, dtype=float)
+        x = out[: self.dim]
+        D = self.source - x
+        r2 = np.einsum("nd,nd->n", D, D)
+        if self.kernel == "r":
+            phi = np.sqrt(r2)
+        else:
+            r2[r2 == 0.0] = 1.0  # phi(0) = 0: 1 * ln 1
+            phi = r2 * np.log(r2)  # = 2 phi; halved in the weights
+        out[: self.dim] = phi @ self._point_weights + x @ self.linear + self.offset
+        return out
 
     def jacobian(self, P: npt.ArrayLike) -> np.ndarray:
         """Analytic Jacobians (M, 3, 3): sum_i w_i (phi'(r_i)/r_i) (p - s_i)^T + A^T."""
