@@ -169,39 +169,18 @@ def resolve_pair(pair: str) -> str:
 
 @functools.lru_cache(maxsize=8)
 def load_clip(clip: str):
-    """(Motion, labels or None) of a clip, loaded once per process.
+    """The clip as ``bench.pipeline.LoadedClip`` (grounded, rest frame dropped), once per process.
 
-    ``default`` is the embedded generated clip (bench.motion_gen.default_clip) with its labels;
-    a ``.bvh`` with ``CLIP.labels.csv`` beside it loads those labels too.
+    ``default`` is the embedded generated clip (bench.motion_gen) with its labels; a motion file
+    with ``CLIP.labels.csv`` beside it loads those labels too (bench.pipeline.load_clip).
     """
+    from bench import pipeline
+
     if clip == "default":
-        from bench.motion_gen import default_clip
-
-        motion, labels, _pair = default_clip()
-        return motion, labels
-    p = Path(clip)
-    if not p.exists():
+        return pipeline.default_clip()[0]
+    if not Path(clip).exists():
         raise SweepError(f"--motion {clip}: file not found")
-    if p.suffix.lower() == ".bvh":
-        from adapter.bvh import read_bvh
-
-        motion = read_bvh(p)
-    elif p.suffix.lower() == ".amc":
-        from adapter.asf import read_asf_amc
-
-        asf = sorted(p.parent.glob("*.asf"))
-        if not asf:
-            raise SweepError(f"--motion {clip}: no .asf beside the .amc")
-        motion = read_asf_amc(asf[0], p)
-    else:
-        raise SweepError(f"--motion {clip}: expected 'default', a .bvh or an .amc file")
-    labels = None
-    lab = p.with_name(p.stem + ".labels.csv")
-    if lab.exists():
-        from bench.labels import read_labels
-
-        labels = read_labels(lab)
-    return motion, labels
+    return pipeline.load_clip(clip)
 
 
 @functools.lru_cache(maxsize=1)
@@ -224,10 +203,10 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     from adapter.config import AdapterConfig
     from bench.pipeline import adapt_clip
 
-    motion, labels = load_clip(cell.clip)
+    clip = load_clip(cell.clip)
     pair = build_pair(cell)
     config = AdapterConfig().replace(**dict(cell.params)) if cell.params else None
-    result = adapt_clip(pair, motion, labels=labels, method=cell.method, config=config)
+    result = adapt_clip(pair, clip, method=cell.method, config=config)
     return flatten_metrics(result.metrics)
 
 
