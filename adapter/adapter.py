@@ -1,0 +1,439 @@
+"""The online adapter (paper Sections 5-8): one user frame in, one avatar frame out.
+
+``Adapter(pair, skeleton, roles, config).step(frame)`` reads top to bottom like the paper:
+
+1. user FK; closest local object c by signed distance over body points (Sec. 5.2);
+2. importance omega of the five key joints w.r.t. c (Sec. 6);
+3. global placement by F_P: root position with the user's height, yaw from the beta reference
+   point (Sec. 5.1, Eqs. 3-7), and the F_P / F_Oc targets of the key joints (Eq. 8);
+4. three LM stages on displacement maps of the initial pose (Sec. 7): root position (Eq. 13-18),
+   spine (Eq. 19-22), each limb (Eq. 23-26), warm-started from the previous frame;
+5. refinement (Sec. 8): rotate penetrating hand/foot tips out; temporal blending of the
+   *corrections* relative to the initial pose (NOTES.md: blending displacements, not poses).
+
+Blending is defined per second: the previous frame's weight is blend_prev ** (blend_ref_fps * dt)
+(``AdapterConfig.blend_weight``). The global placement of step 3 is an instantaneous function of
+the current frame and is not blended, so rigidly moved rooms reproduce the user exactly.
+
+Streaming faults (None, NaN, a root jump over ``teleport_distance``) never raise: the last good
+avatar pose is held and flagged ("missing", "nan_input", "teleport", "held"); the next good frame
+recovers. Nothing here imports MuJoCo or allocates large arrays per frame.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .config import AdapterConfig
+from .errors import AdapterError
+from .importance import importance
+from .kinematics import KinematicModel, fk_into, mats_to_quats, quats_to_mats
+from .refine import lift_rotation, tip_depths
+from .skeleton import Frame, Motion, Skeleton
+from .solver import solve_stage
+from .targets import (
+    clearance_targets,
+    closest_object,
+    floor_targets,
+    forward_axis_local,
+    signed_distances,
+    user_heading,
+)
+
+STAGES = ("targets", "root", "spine", "limbs", "refine", "blend")
+
+
+@dataclass
+class AvatarFrame:
+    """One adapted frame and what the adapter saw and did to make it.
+
+    ``root_pos`` (3,) and ``rotations`` (J, 4) wxyz are the avatar pose (same skeleton as the
+    user). ``importance`` (5,), ``targets_P`` / ``targets_O`` (5, 3) follow KEY_JOINTS order
+    (root, lhand, rhand, lfoot, rfoot). ``energy[stage] = (before, after)``, ``iterations[stage]``,
+    ``time_ms[stage]`` per stage; ``flags`` name faults and events ("held", "teleport", ...).
+    """
+
+    root_pos: np.ndarray
+    rotations: np.ndarray
+    closest_object: str | None = None
+    importance: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    targets_P: np.ndarray = field(default_factory=lambda: np.full((5, 3), np.nan))
+    targets_O: np.ndarray = field(default_factory=lambda: np.full((5, 3), np.nan))
+    energy: dict[str, tuple[float, float]] = field(default_factory=dict)
+    iterations: dict[str, int] = field(default_factory=dict)
+    time_ms: dict[str, float] = field(default_factory=dict)
+    flags: tuple[str, ...] = ()
+
+    @property
+    def time_ms_total(self) -> float:
+        """Wall time of the whole step (ms)."""
+        return float(self.time_ms.get("total", 0.0))
+
+    @property
+    def frame(self) -> Frame:
+        return Frame(self.root_pos, self.rotations)
+
+
+class Adapter:
+    """Online motion adaptation from ``pair.local`` (user) to ``pair.remote`` (avatar).
+
+    ``mapping`` (optional) replaces ``SpaceMapping.from_pair(pair, config.method)``: any object
+    with ``.floor`` and ``.objects[name]`` point maps (map/jacobian) will do.
+    """
+
+    def __init__(self, pair: Any, skeleton: Skeleton, roles: Any,
+                 config: AdapterConfig | None = None, mapping: Any = None) -> None:
+        self.config = cfg = config or AdapterConfig()
+        self.pair = pair
+        self.skeleton = skeleton
+        self.roles = roles
+        if mapping is None:
+            from .mapping import SpaceMapping
+
+            mapping = SpaceMapping.from_pair(pair, method=cfg.method)
+        self.mapping = mapping
+        self.object_names: tuple[str, ...] = tuple(pair.object_names)
+        self._local_objs = [pair.local.objects[n] for n in self.object_names]
+        self._remote_objs = [pair.remote.objects[n] for n in self.object_names]
+        self._remote_tops = np.array([o.top_z for o in self._remote_objs], dtype=float)
+        self._local_tops = np.array([o.top_z for o in self._local_objs], dtype=float)
+        self._local_floor = float(getattr(pair.local, "floor_z", 0.0))
+        self._remote_floor = float(getattr(pair.remote, "floor_z", 0.0))
+        self._deltas = np.array([cfg.deltas_for(n) for n in self.object_names]).reshape(-1, 2)
+
+        self.km = km = KinematicModel(skeleton)
+        J = km.n_joints
+        r = roles
+        self.key = np.array(r.key_joints(), dtype=np.int64)  # root, lhand, rhand, lfoot, rfoot
+        self.fwd_local = forward_axis_local(km.rest_pos[r.hip[0]], km.rest_pos[r.hip[1]])
+        # body points for the closest-object test: key joints first (rows 0-4), then a few more
+        extra = [r.knee[0], r.knee[1], r.elbow[0], r.elbow[1], r.spine[-1], r.head]
+        self.body = np.concatenate([self.key, np.array(extra, dtype=np.int64)])
+        self.arm_len = np.array([km.limb_length(r.shoulder[s], r.hand[s]) for s in (0, 1)])
+        self.leg_len = np.array([km.limb_length(r.hip[s], r.foot[s]) for s in (0, 1)])
+        self.spine_vars = np.array([r.root, *r.spine], dtype=np.int64)
+        # limbs in KEY_JOINTS order of their end effector: lhand, rhand, lfoot, rfoot
+        self.limbs = [np.array([r.shoulder[0], r.elbow[0]], dtype=np.int64),
+                      np.array([r.shoulder[1], r.elbow[1]], dtype=np.int64),
+                      np.array([r.hip[0], r.knee[0]], dtype=np.int64),
+                      np.array([r.hip[1], r.knee[1]], dtype=np.int64)]
+        self.effectors = [int(r.hand[0]), int(r.hand[1]), int(r.foot[0]), int(r.foot[1])]
+        tips = [km.tip_of(e) for e in self.effectors]
+        self._has_tip = np.array([t is not None for t in tips])
+        self._tip_owner = np.array([t[0] if t is not None else e
+                                    for t, e in zip(tips, self.effectors, strict=True)])
+        self._tip_off = np.array([t[1] if t is not None else np.zeros(3) for t in tips])
+
+        # preallocated per-frame buffers
+        self._Rl_user = np.empty((J, 3, 3))
+        self._pos_user = np.empty((J, 3))
+        self._Rw_user = np.empty((J, 3, 3))
+        self._Rl_init = np.empty((J, 3, 3))
+        self._Rl = np.empty((J, 3, 3))
+        self._Rl_b = np.empty((J, 3, 3))
+        self._pos = np.empty((J, 3))
+        self._Rw = np.empty((J, 3, 3))
+        self._corr = np.empty((J, 3, 3))
+        self._q = np.empty((J, 4))
+        self._info = np.zeros(3)
+        self._empty_i = np.zeros(0, dtype=np.int64)
+        self._empty_v = np.zeros(0)
+        self._empty_p = np.zeros((0, 3))
+        self.history: list[AvatarFrame] = []
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Forget the stream: warm starts, blend state, fault state, history."""
+        J = self.km.n_joints
+        self._x_root = np.zeros(3)
+        self._x_spine = np.zeros(3 * len(self.spine_vars))
+        self._x_limb = [np.zeros(6) for _ in self.limbs]
+        self._prev_corr_q = np.zeros((J, 4))
+        self._prev_corr_q[:, 0] = 1.0
+        self._prev_u = np.zeros(3)
+        self._has_prev = False
+        self._last_heading = np.array([1.0, 0.0])
+        self._last_good: AvatarFrame | None = None
+        self._last_user_root: np.ndarray | None = None
+        self._teleport_candidate: np.ndarray | None = None
+        self._teleport_count = 0
+        self.history = []
+
+    # ------------------------------------------------------------------ API
+    def run(self, motion: Motion, return_diagnostics: bool = False
+            ) -> Motion | tuple[Motion, list[AvatarFrame]]:
+        """Adapt a clip frame by frame through ``step`` (no look-ahead); dt = 1 / motion.fps."""
+        if motion.skeleton.n_joints != self.km.n_joints:
+            raise AdapterError(f"motion {motion.source}: {motion.skeleton.n_joints} joints, the "
+                               f"adapter was built for {self.km.n_joints}")
+        self.reset()
+        dt = 1.0 / motion.fps
+        F = len(motion)
+        root = np.empty((F, 3))
+        rots = np.empty((F, self.km.n_joints, 4))
+        for i in range(F):
+            out = self.step(motion.frame(i), dt=dt)
+            root[i] = out.root_pos
+            rots[i] = out.rotations
+        avatar = Motion(self.skeleton, motion.fps, root, rots, source=f"avatar<{motion.source}>")
+        if return_diagnostics:
+            return avatar, list(self.history)
+        return avatar
+
+    def step(self, frame: Frame | None, dt: float | None = None) -> AvatarFrame:
+        """Adapt one streamed user frame (None or NaN frames are held, never raised)."""
+        t_start = time.perf_counter()
+        dt = 1.0 / self.config.fps if dt is None else float(dt)
+        fault = self._check_frame(frame)
+        if fault is not None:
+            out = self._held(fault, t_start)
+        else:
+            out = self._adapt(frame, dt, t_start)
+            self._last_good = out
+        self.history.append(out)
+        return out
+
+    # ------------------------------------------------------------------ faults
+    def _check_frame(self, frame: Frame | None) -> str | None:
+        """Fault name for a bad frame (and teleport bookkeeping), None for a good one."""
+        if frame is None:
+            return "missing"
+        root, rots = np.asarray(frame.root_pos, float), np.asarray(frame.rotations, float)
+        if root.shape != (3,) or rots.shape != (self.km.n_joints, 4):
+            return "bad_shape"
+        if not (np.isfinite(root).all() and np.isfinite(rots).all()):
+            return "nan_input"
+        if np.any(np.abs(np.linalg.norm(rots, axis=1) - 1.0) > 0.1):
+            return "nan_input"  # not unit quaternions: corrupt data
+        last = self._last_user_root
+        if last is not None and np.linalg.norm(root - last) > self.config.teleport_distance:
+            cand = self._teleport_candidate
+            if cand is not None and np.linalg.norm(root - cand) <= self.config.teleport_distance:
+                self._teleport_count += 1
+            else:
+                self._teleport_count = 1
+            self._teleport_candidate = root.copy()
+            if self._teleport_count < self.config.teleport_accept:
+                return "teleport"
+            # the stream really moved: accept it and restart the temporal state
+            self._has_prev = False
+            self._x_root[:] = 0.0
+            self._x_spine[:] = 0.0
+            for x in self._x_limb:
+                x[:] = 0.0
+        self._teleport_candidate = None
+        self._teleport_count = 0
+        self._last_user_root = root.copy()
+        return None
+
+    def _held(self, fault: str, t_start: float) -> AvatarFrame:
+        """The last good pose (or the rest pose at the origin before any), flagged."""
+        last = self._last_good
+        if last is None:
+            q = np.zeros((self.km.n_joints, 4))
+            q[:, 0] = 1.0
+            root = np.zeros(3)
+            flags: tuple[str, ...] = (fault, "held", "no_good_frame")
+            closest, imp = None, np.zeros(5)
+        else:
+            q, root = last.rotations.copy(), last.root_pos.copy()
+            flags = (fault, "held")
+            closest, imp = last.closest_object, last.importance.copy()
+        ms = 1e3 * (time.perf_counter() - t_start)
+        return AvatarFrame(root, q, closest, imp, flags=flags, time_ms={"total": ms})
+
+    # ------------------------------------------------------------------ method
+    def _adapt(self, frame: Frame, dt: float, t_start: float) -> AvatarFrame:
+        cfg, km, roles = self.config, self.km, self.roles
+        P, O = km.parents, km.offsets
+        anc = km.ancestor
+        flags: list[str] = []
+        times: dict[str, float] = {}
+        energy: dict[str, tuple[float, float]] = {}
+        iters: dict[str, int] = {}
+        info = self._info
+
+        # --- user FK (Sec. 7 works on displacement maps of this pose)
+        user_root = np.asarray(frame.root_pos, dtype=float)
+        quats_to_mats(np.ascontiguousarray(frame.rotations, dtype=float), self._Rl_user)
+        fk_into(P, O, user_root, self._Rl_user, self._pos_user, self._Rw_user)
+        key_pos = self._pos_user[self.key]
+
+        # --- closest object (Sec. 5.2) and importance (Sec. 6)
+        omega = np.zeros(5)
+        c_name: str | None = None
+        d_key = np.full(5, np.inf)
+        if self._local_objs:
+            sd = signed_distances(self._local_objs, self._pos_user[self.body])
+            c = closest_object(sd)
+            c_name = self.object_names[c]
+            d_key = sd[:5, c]
+            dr, de = self._deltas[c]
+            omega = importance(d_key, np.array([dr, de, de, de, de]), cfg.falloff)
+
+        # --- global placement (Sec. 5.1) and key-joint targets (Sec. 5.2)
+        heading = user_heading(self._Rw_user[roles.root], self.fwd_local)
+        if heading is None:
+            heading = self._last_heading
+            flags.append("no_heading")
+        self._last_heading = heading
+        tP, yaw = floor_targets(self.mapping.floor, key_pos, heading, cfg.beta)
+        if c_name is not None:
+            fmap = self.mapping.objects[c_name]
+            tO = np.asarray(fmap.map(key_pos), dtype=float)
+            if cfg.contact_clearance and np.any(omega > 0):
+                live = omega > 0
+                tc = clearance_targets(self._local_objs[c], fmap, key_pos[live], d_key[live])
+                tO[live] += omega[live, None] * (tc - tO[live])
+        else:
+            tO = tP.copy()
+
+        # initial guess M_init: user pose, root moved to p0_bar^P and yaw-rotated (Sec. 7)
+        Rl_init = self._Rl_init
+        Rl_init[:] = self._Rl_user
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        Rl_init[roles.root] = Rz @ self._Rl_user[roles.root]
+        root_init = tP[0].copy()
+        t1 = time.perf_counter()
+        times["targets"] = 1e3 * (t1 - t_start)
+
+        tmp = math.sqrt(cfg.temporal_weight) / dt if cfg.temporal_weight > 0 else 0.0
+        use_o = 1.0 if cfg.use_Eo else 0.0
+
+        # --- 7.1 root position: 1.5 E_g + 1.5 E_o + 1.0 E_r over u0 (Eq. 13-18)
+        w_root = omega[0]
+        pt_joint = np.array([roles.root, roles.root], dtype=np.int64)
+        pt_target = np.stack([tP[0], tO[0]])
+        pt_sw = np.sqrt([cfg.lambda_g * (1.0 - w_root), use_o * cfg.lambda_o_root * w_root])
+        lr = cfg.lambda_r if cfg.use_Er else 0.0
+        rc_base = np.array([roles.shoulder[0], roles.shoulder[1], roles.hip[0], roles.hip[1],
+                            roles.hip[0], roles.hip[1]], dtype=np.int64)
+        rc_target = np.stack([tO[1], tO[2], tO[3], tO[4], tP[3], tP[4]])
+        rc_len = np.array([self.arm_len[0], self.arm_len[1], self.leg_len[0], self.leg_len[1],
+                           self.leg_len[0], self.leg_len[1]])
+        rc_sw = np.sqrt(lr * np.array([omega[1], omega[2], omega[3], omega[4],
+                                       1.0 - omega[3], 1.0 - omega[4]]))
+        x_prev = self._x_root.copy()
+        solve_stage(P, O, anc, root_init, Rl_init, self._empty_i, True, pt_joint, pt_target,
+                    pt_sw, rc_base, rc_target, rc_len, rc_sw, 0.0, tmp, x_prev,
+                    cfg.max_iter_root, cfg.solver_tol, self._x_root, self._Rl, self._pos,
+                    self._Rw, info)
+        root1 = root_init + self._x_root
+        energy["root"] = (float(info[1]), float(info[2]))
+        iters["root"] = int(info[0])
+        t2 = time.perf_counter()
+        times["root"] = 1e3 * (t2 - t1)
+
+        # --- 7.2 spine: 1.0 E_S + 1e-4 E_P over root + spine rotations (Eq. 19-22)
+        ls = cfg.lambda_s if cfg.use_ES else 0.0
+        rc_sw_s = np.sqrt(ls * omega[1:3])
+        if np.any(rc_sw_s > 0) or (tmp > 0 and np.any(self._x_spine != 0)):
+            x_prev = self._x_spine.copy()
+            solve_stage(P, O, anc, root1, Rl_init, self.spine_vars, False, self._empty_i,
+                        self._empty_p, self._empty_v, rc_base[:2], rc_target[:2], rc_len[:2],
+                        rc_sw_s, math.sqrt(cfg.lambda_p_spine), tmp, x_prev, cfg.max_iter_spine,
+                        cfg.solver_tol, self._x_spine, self._Rl, self._pos, self._Rw, info)
+            energy["spine"] = (float(info[1]), float(info[2]))
+            iters["spine"] = int(info[0])
+        else:
+            self._x_spine[:] = 0.0
+            self._Rl[:] = Rl_init
+            energy["spine"] = (0.0, 0.0)
+            iters["spine"] = 0
+        t3 = time.perf_counter()
+        times["spine"] = 1e3 * (t3 - t2)
+
+        # --- 7.3 limbs: 10 E_o + 10 E_f + 1e-5 E_P, each limb on its two joints (Eq. 23-26)
+        e_before = e_after = 0.0
+        n_it = 0
+        reg = math.sqrt(cfg.lambda_p_limb)
+        for k, (joints, eff) in enumerate(zip(self.limbs, self.effectors, strict=True)):
+            w = omega[k + 1]
+            is_leg = k >= 2
+            wo = use_o * cfg.lambda_o_limb * w
+            wf = cfg.lambda_f * (1.0 - w) if (is_leg and cfg.use_Ef) else 0.0
+            xl = self._x_limb[k]
+            if wo <= 0 and wf <= 0 and not (tmp > 0 and np.any(xl != 0)):
+                xl[:] = 0.0
+                continue
+            self._Rl_b[:] = self._Rl
+            solve_stage(P, O, anc, root1, self._Rl_b, joints, False,
+                        np.array([eff, eff], dtype=np.int64), np.stack([tO[k + 1], tP[k + 1]]),
+                        np.sqrt([wo, wf]), self._empty_i, self._empty_p, self._empty_v,
+                        self._empty_v, reg, tmp, xl.copy(), cfg.max_iter_limb, cfg.solver_tol,
+                        xl, self._Rl, self._pos, self._Rw, info)
+            n_it += int(info[0])
+            e_before += float(info[1])
+            e_after += float(info[2])
+        energy["limbs"] = (e_before, e_after)
+        iters["limbs"] = n_it
+        t4 = time.perf_counter()
+        times["limbs"] = 1e3 * (t4 - t3)
+
+        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
+        fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
+        if cfg.refine:
+            self._refine(flags)
+        t5 = time.perf_counter()
+        times["refine"] = 1e3 * (t5 - t4)
+
+        # --- 8 temporal blending of the corrections relative to M_init (per second)
+        alpha = cfg.blend_weight(dt) if self._has_prev else 0.0
+        u = root1 - root_init
+        corr, q = self._corr, self._q
+        np.matmul(np.transpose(Rl_init, (0, 2, 1)), self._Rl, out=corr)
+        mats_to_quats(corr, q)
+        if alpha > 0:
+            prev = self._prev_corr_q
+            sign = np.where(np.sum(q * prev, axis=1) < 0, -1.0, 1.0)
+            q *= ((1.0 - alpha) * sign)[:, None]
+            q += alpha * prev
+            q /= np.linalg.norm(q, axis=1, keepdims=True)
+            u = alpha * self._prev_u + (1.0 - alpha) * u
+            quats_to_mats(q, corr)
+            np.matmul(Rl_init, corr, out=self._Rl)
+        self._prev_corr_q[:] = q
+        self._prev_u[:] = u
+        self._has_prev = True
+        out_q = np.empty((km.n_joints, 4))
+        mats_to_quats(self._Rl, out_q)
+        out_root = root_init + u
+        t6 = time.perf_counter()
+        times["blend"] = 1e3 * (t6 - t5)
+        times["total"] = 1e3 * (t6 - t_start)
+        return AvatarFrame(out_root, out_q, c_name, omega, tP, tO, energy, iters, times,
+                           tuple(flags))
+
+    def _refine(self, flags: list[str]) -> None:
+        """Sec. 8: rotate each hand/foot whose tip is below the floor or an object top."""
+        cfg, km = self.config, self.km
+        pos, Rw = self._pos, self._Rw
+        own, off = self._tip_owner, self._tip_off
+        tips = pos[own] + np.einsum("kab,kb->ka", Rw[own], off)
+        depth = tip_depths(tips, self._remote_objs, self._remote_tops, self._remote_floor)
+        if not np.any(depth > cfg.refine_eps):
+            return
+        if cfg.refine_mode == "excess":
+            pu, Ru = self._pos_user, self._Rw_user
+            tips_u = pu[own] + np.einsum("kab,kb->ka", Ru[own], off)
+            du = tip_depths(tips_u, self._local_objs, self._local_tops, self._local_floor)
+            depth = depth - np.maximum(du, 0.0)
+        changed = False
+        for k, e in enumerate(self.effectors):
+            if not self._has_tip[k] or depth[k] <= cfg.refine_eps:
+                continue
+            a = tips[k] - pos[e]
+            R = lift_rotation(a, float(depth[k]))
+            p = int(km.parents[e])
+            self._Rl[e] = Rw[p].T @ (R @ Rw[e])
+            changed = True
+            flags.append(f"refined_{('lhand', 'rhand', 'lfoot', 'rfoot')[k]}")
+        if changed:
+            fk_into(km.parents, km.offsets, pos[0].copy(), self._Rl, pos, Rw)

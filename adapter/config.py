@@ -1,0 +1,175 @@
+"""Adapter configuration: every parameter of Sections 5-9 with the paper's default.
+
+``AdapterConfig`` is frozen; derive variants with ``cfg.replace(beta=0.3)`` and load overrides
+from TOML with ``AdapterConfig.from_toml(path)`` (flat keys, same names as the fields; unknown
+keys raise ``ConfigError`` naming the file and key). Fields marked "beyond the paper" are
+project additions; their defaults keep the paper's behaviour unless stated otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError
+
+FALLOFFS = ("cosine", "linear", "smoothstep", "inverse")
+MAPPING_METHODS = ("tps", "affine", "naive")
+REFINE_MODES = ("excess", "absolute")
+
+
+@dataclass(frozen=True)
+class AdapterConfig:
+    """Parameters of the online adapter (paper section cited on each field)."""
+
+    # --- Sec. 4 / 9.3: environment mapping used for F_P and F_O.
+    method: str = "tps"
+    # --- Sec. 5.1, Eq. 4: distance (m) of the reference point ahead of the user.
+    beta: float = 0.2
+    # --- Sec. 6 / 9.1: importance thresholds (m) for the root and for hands/feet.
+    delta_root: float = 0.6
+    delta_end_effector: float = 0.3
+    # Sec. 6: falloff of omega(d); "cosine" = 0.5 (1 + cos(pi d / delta)) (C1, NOTES.md),
+    # "linear" = 1 - d/delta, "smoothstep" = 1 - 3t^2 + 2t^3, "inverse" (Shin et al. 2001 style,
+    # inversely proportional to distance, shifted so omega(delta) = 0).
+    falloff: str = "cosine"
+    # --- Sec. 7.1, Eq. 13-18: root stage weights.
+    lambda_g: float = 1.5
+    lambda_o_root: float = 1.5
+    lambda_r: float = 1.0
+    # --- Sec. 7.2, Eq. 19-22: spine stage weights.
+    lambda_s: float = 1.0
+    lambda_p_spine: float = 1e-4
+    # --- Sec. 7.3, Eq. 23-26: limb stage weights.
+    lambda_o_limb: float = 10.0
+    lambda_f: float = 10.0
+    lambda_p_limb: float = 1e-5
+    # --- Sec. 8 / 9.1: weight of the previous frame in the temporal blend, at ``blend_ref_fps``.
+    # The paper states 0.6 per frame; its frame rate is not given, we assume 30 fps (Unity
+    # default) and convert to a time constant tau = -1/(fps_ref ln 0.6) = 65 ms, so that the blend
+    # weight at f fps is 0.6 ** (fps_ref / f) (0.88 at 120 fps): clips at 30 and 120 fps smooth
+    # alike.
+    blend_prev: float = 0.6
+    blend_ref_fps: float = 30.0
+    # Frame rate used by ``Adapter.step`` when no ``dt`` is given (``run`` uses motion.fps).
+    fps: float = 120.0
+    # --- Ablation switches (Figs. 7, 8, 10): disable E_r, E_S, E_o (all stages), E_f, Sec. 8
+    # end-effector refinement, Sec. 8 temporal blending.
+    use_Er: bool = True
+    use_ES: bool = True
+    use_Eo: bool = True
+    use_Ef: bool = True
+    refine: bool = True
+    blend: bool = True
+    # --- Solver (Sec. 7: the paper used ALGLIB conjugate gradient; we use Levenberg-Marquardt
+    # with analytic Jacobians, warm-started from the previous frame).
+    max_iter_root: int = 15
+    max_iter_spine: int = 10
+    max_iter_limb: int = 12
+    solver_tol: float = 1e-10  # stop when the energy decrease or gradient falls below this
+    # --- Sec. 8 refinement: "excess" lifts a tip only by the penetration the adaptation added
+    # beyond the user's own (beyond the paper: keeps identical rooms exact even with mocap
+    # floors below z = 0); "absolute" is the paper's rule (any tip below a surface).
+    refine_mode: str = "excess"
+    refine_eps: float = 1e-4  # m, depth ignored below this
+    # --- Beyond the paper: temporal coherence term, weight on the squared rate of change of the
+    # stage displacements (per second: residual sqrt(w) * (x - x_prev) / dt). 0 = paper.
+    temporal_weight: float = 0.0
+    # Beyond the paper: per-object importance thresholds {name: (delta_root, delta_ee)} (m).
+    delta_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
+    # Beyond the paper (NOTES.md, Sec. 4): where a key joint is near object c, keep the user's
+    # clearance to the surface: map the closest surface point and offset it along the mapped
+    # normal by the user's signed distance (blended in by the joint's importance).
+    contact_clearance: bool = True
+    # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
+    # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
+    teleport_distance: float = 1.0
+    teleport_accept: int = 3
+
+    def __post_init__(self) -> None:
+        if self.method not in MAPPING_METHODS:
+            raise ConfigError(f"config: method must be one of {MAPPING_METHODS}, "
+                              f"got {self.method!r}")
+        if self.falloff not in FALLOFFS:
+            raise ConfigError(f"config: falloff must be one of {FALLOFFS}, got {self.falloff!r}")
+        if self.refine_mode not in REFINE_MODES:
+            raise ConfigError(f"config: refine_mode must be one of {REFINE_MODES}, "
+                              f"got {self.refine_mode!r}")
+        positive = ("delta_root", "delta_end_effector", "blend_ref_fps", "fps",
+                    "teleport_distance")
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"config: {name} must be a finite number > 0, got {v!r}")
+        nonneg = ("beta", "lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
+                  "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
+                  "solver_tol")
+        for name in nonneg:
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"config: {name} must be a finite number >= 0, got {v!r}")
+        if not 0.0 <= self.blend_prev < 1.0:
+            raise ConfigError(f"config: blend_prev must be in [0, 1), got {self.blend_prev!r}")
+        if self.lambda_g + self.lambda_o_root <= 0:
+            raise ConfigError("config: lambda_g + lambda_o_root must be > 0 (root stage is "
+                              "otherwise undetermined)")
+        for name in ("max_iter_root", "max_iter_spine", "max_iter_limb", "teleport_accept"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ConfigError(f"config: {name} must be an integer >= 1, got {v!r}")
+        clean: dict[str, tuple[float, float]] = {}
+        for k, v in dict(self.delta_overrides).items():
+            try:
+                a, b = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"config: delta_overrides[{k!r}] must be (delta_root, "
+                                  f"delta_ee), got {v!r}") from None
+            if not (a > 0 and b > 0):
+                raise ConfigError(f"config: delta_overrides[{k!r}] must be > 0, got {v!r}")
+            clean[str(k)] = (a, b)
+        object.__setattr__(self, "delta_overrides", clean)
+
+    def blend_weight(self, dt: float) -> float:
+        """Weight of the previous frame for a frame step ``dt`` (s): blend_prev ** (fps_ref dt)."""
+        if not self.blend:
+            return 0.0
+        return float(self.blend_prev ** (self.blend_ref_fps * dt))
+
+    def deltas_for(self, obj: str | None) -> tuple[float, float]:
+        """(delta_root, delta_end_effector) in metres for object ``obj`` (overrides first)."""
+        if obj is not None and obj in self.delta_overrides:
+            return self.delta_overrides[obj]
+        return self.delta_root, self.delta_end_effector
+
+    def replace(self, **kw: Any) -> AdapterConfig:
+        """Copy with fields changed; unknown names raise ConfigError."""
+        names = {f.name for f in dataclasses.fields(self)}
+        bad = sorted(set(kw) - names)
+        if bad:
+            raise ConfigError(f"config: unknown parameter(s) {', '.join(bad)}")
+        return dataclasses.replace(self, **kw)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> AdapterConfig:
+        """Defaults overridden by the flat keys of a TOML file (an [adapter] table also works)."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except (OSError, tomllib.TOMLDecodeError) as e:
+            raise ConfigError(f"{path}: cannot read adapter config: {e}") from None
+        if "adapter" in data and isinstance(data["adapter"], dict):
+            data = data["adapter"]
+        names = {f.name for f in dataclasses.fields(cls)}
+        bad = sorted(set(data) - names)
+        if bad:
+            raise ConfigError(f"{path}: unknown adapter key(s) {', '.join(bad)}")
+        try:
+            return cls().replace(**data)
+        except ConfigError as e:
+            raise ConfigError(f"{path}: {e}") from None
+        except TypeError as e:
+            raise ConfigError(f"{path}: {e}") from None

@@ -1,0 +1,111 @@
+"""Target acquisition (paper Sec. 5): global placement by F_P and key-joint targets by F_O.
+
+Glossary: ``key_pos`` (5, 3) user key-joint positions in the order root, lhand, rhand, lfoot,
+rfoot (``KEY_JOINTS``); ``heading`` (2,) unit xy forward direction; ``yaw`` radians about +z.
+Mappings are objects with ``map(P (M,3)) -> (M,3)`` and ``jacobian(P (M,3)) -> (M,3,3)``; the
+floor map F_P keeps the height of the points it maps (2-D warp of x, y).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import numpy as np
+
+KEY_JOINTS = ("root", "lhand", "rhand", "lfoot", "rfoot")
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+class PointMap(Protocol):
+    """The part of adapter.mapping's Mapping interface the adapter uses."""
+
+    def map(self, P: np.ndarray) -> np.ndarray: ...
+
+    def jacobian(self, P: np.ndarray) -> np.ndarray: ...
+
+
+def forward_axis_local(rest_left_hip: np.ndarray, rest_right_hip: np.ndarray) -> np.ndarray:
+    """Pelvis forward axis in the root frame: perpendicular to hip-to-hip and up, at rest.
+
+    With z up, left hip minus right hip crossed with up points forward (left at +y, facing +x).
+    """
+    h = np.asarray(rest_left_hip, float) - np.asarray(rest_right_hip, float)
+    f = np.cross(h, _Z)
+    n = float(np.linalg.norm(f))
+    if n < 1e-9:
+        raise ValueError("hips coincide or are vertical in the rest pose: no forward axis")
+    return f / n
+
+
+def user_heading(R_root: np.ndarray, fwd_local: np.ndarray) -> np.ndarray | None:
+    """Unit xy forward direction of the user (Sec. 5.1 d_hat), None if the pelvis faces up/down."""
+    d = R_root @ fwd_local
+    n = math.hypot(d[0], d[1])
+    if n < 1e-6:
+        return None
+    return np.array([d[0] / n, d[1] / n])
+
+
+def yaw_between(d: np.ndarray, d_bar: np.ndarray) -> float:
+    """Signed angle (rad) rotating xy direction d onto d_bar about +z (Eq. 7 axis and angle)."""
+    return math.atan2(d[0] * d_bar[1] - d[1] * d_bar[0], d[0] * d_bar[0] + d[1] * d_bar[1])
+
+
+def floor_targets(floor: PointMap, key_pos: np.ndarray, heading: np.ndarray, beta: float
+                  ) -> tuple[np.ndarray, float]:
+    """F_P targets of the key joints (5, 3), heights kept (Eq. 3), and the avatar yaw (Eqs. 4-7).
+
+    One call of F_P maps the five key joints and the reference point r = p0 + beta d_hat.
+    """
+    pts = np.empty((6, 3))
+    pts[:5] = key_pos
+    pts[5, :2] = key_pos[0, :2] + beta * heading
+    pts[5, 2] = key_pos[0, 2]
+    mapped = np.asarray(floor.map(pts), dtype=float)
+    targets = mapped[:5].copy()
+    targets[:, 2] = key_pos[:, 2]  # Sec. 5.1: the user's height is kept
+    if beta <= 0:
+        return targets, 0.0
+    d_bar = mapped[5, :2] - mapped[0, :2]
+    if math.hypot(d_bar[0], d_bar[1]) < 1e-9:
+        return targets, 0.0
+    return targets, yaw_between(heading, d_bar)
+
+
+def signed_distances(objects: list[Any], P: np.ndarray) -> np.ndarray:
+    """Signed distances (M, n_objects) of points P (M, 3) to each object (negative inside)."""
+    out = np.empty((P.shape[0], len(objects)))
+    for k, obj in enumerate(objects):
+        out[:, k] = obj.signed_distance(P)
+    return out
+
+
+def closest_object(sd: np.ndarray) -> int:
+    """Index of the object closest to the body: smallest signed distance over all body points."""
+    return int(np.argmin(np.min(sd, axis=0)))
+
+
+def surface_normals(obj: Any, P: np.ndarray, d: np.ndarray, h: float = 1e-5) -> np.ndarray:
+    """Unit outward normals (M, 3) of obj's signed distance field at P (forward differences)."""
+    M = P.shape[0]
+    Q = np.repeat(P, 3, axis=0)
+    Q[np.arange(3 * M), np.tile(np.arange(3), M)] += h
+    g = (np.asarray(obj.signed_distance(Q), float).reshape(M, 3) - d[:, None]) / h
+    n = np.linalg.norm(g, axis=1, keepdims=True)
+    return np.where(n > 1e-9, g / np.where(n > 1e-9, n, 1.0), _Z)
+
+
+def clearance_targets(obj: Any, fmap: PointMap, P: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Targets that keep the user's clearance d to object obj (beyond the paper, NOTES.md Sec. 4).
+
+    The closest surface point s = P - d n is mapped by F_O and offset by d along the mapped
+    normal n_bar = J^-T n / |J^-T n| (normals transform by the inverse transpose).
+    """
+    n = surface_normals(obj, P, d)
+    s = P - d[:, None] * n
+    Fs = np.asarray(fmap.map(s), float)
+    Jf = np.asarray(fmap.jacobian(s), float)
+    nb = np.linalg.solve(np.transpose(Jf, (0, 2, 1)), n[:, :, None])[:, :, 0]
+    nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-12)
+    return Fs + d[:, None] * nb
