@@ -348,3 +348,92 @@ def test_space_mapping_degenerate_pair_names_pair_and_object() -> None:
 
 HAVE_SCENES = importlib.util.find_spec("mjcf_scenes.loader") is not None
 needs_scenes = pytest.mark.skipif(not HAVE_SCENES, reason="mjcf_scenes.loader not written yet")
+
+
+def _shipped() -> tuple[str, ...]:
+    if not HAVE_SCENES:
+        return ()
+    from mjcf_scenes.loader import shipped_pairs
+
+    return shipped_pairs()
+
+
+@needs_scenes
+@pytest.mark.parametrize("name", _shipped() or ["office", "lounge", "corridor"])
+@pytest.mark.parametrize("method", ["tps", "affine"])
+def test_shipped_pairs_have_no_foldover(name: str, method: str) -> None:
+    from mjcf_scenes.loader import load_pair
+
+    pair = load_pair(name)
+    sm = SpaceMapping.from_pair(pair, method=method)
+    assert set(sm.objects) == set(pair.object_names)
+    diag = sm.diagnose(pair, grid=0.1)
+    assert not diag.foldover, [r for r in diag.reports if r.foldover]
+    assert diag.max_condition < 1e12
+    assert diag.floor.min_det > 0.0 and diag.floor.n_samples > 500
+    # every control point lands on its remote twin (TPS interpolates)
+    if method == "tps":
+        sm = SpaceMapping.from_pair(pair)
+        for key in ("floor", *pair.object_names):
+            S, T = pair.control_point_pairs(key)
+            m = sm.floor if key == "floor" else sm.objects[key]
+            np.testing.assert_allclose(m.map(S)[:, : m.dim], T[:, : m.dim], atol=1e-9)
+
+
+def corridor_path(pair: object, n: int = 801, z: float = 0.5) -> np.ndarray:
+    """The straight local walk through the gap between the two obstacles, along the corridor.
+
+    Axis: the long side of the local room's bounding box; lateral position: the midpoint of the
+    two obstacles' centres; height ``z`` (mid-height of the cabinets; the floor map keeps it).
+    """
+    room = pair.local.room  # type: ignore[attr-defined]
+    lo, hi = room.min(axis=0), room.max(axis=0)
+    axis = int(np.argmax(hi - lo))
+    a, b = (o.aabb.mean(axis=0) for o in pair.local.objects.values())  # type: ignore[attr-defined]
+    P = np.empty((n, 3))
+    P[:, axis] = np.linspace(lo[axis], hi[axis], n)
+    P[:, 1 - axis] = 0.5 * (a[1 - axis] + b[1 - axis])
+    P[:, 2] = z
+    return P
+
+
+def clearance(pair: object, Q: np.ndarray) -> np.ndarray:
+    """Signed distance (M,) of remote points to the closest remote obstacle (m)."""
+    objs = pair.remote.objects.values()  # type: ignore[attr-defined]
+    return np.min([o.signed_distance(Q) for o in objs], axis=0)
+
+
+BODY_RADIUS = 0.1  # m: a walking body's half-width around its root path
+
+
+@needs_scenes
+def test_corridor_tps_path_clears_remote_obstacles() -> None:
+    """Paper Fig. 13 (TPS side): the mapped walk through the gap keeps a body radius clear."""
+    from mjcf_scenes.loader import load_pair
+
+    pair = load_pair("corridor")
+    P = corridor_path(pair)
+    assert clearance_local(pair, P).min() > BODY_RADIUS  # the user's walk is clear to begin with
+    Q = SpaceMapping.from_pair(pair, method="tps").map_floor(P)
+    np.testing.assert_array_equal(Q[:, 2], P[:, 2])
+    assert clearance(pair, Q).min() > BODY_RADIUS
+    # the naive copy of the walk is not clear in the remote corridor: the mapping does the work
+    assert clearance(pair, P).min() < clearance(pair, Q).min()
+
+
+@needs_scenes
+@pytest.mark.xfail(strict=False, reason="shipped corridor: the affine image of the walk still "
+                   "clears the staggered remote cabinets (reported to the scene engineer)")
+def test_corridor_affine_path_hits_remote_obstacle() -> None:
+    """Paper Fig. 13 (Jo et al. side): one affine warp sends the same walk into an obstacle."""
+    from mjcf_scenes.loader import load_pair
+
+    pair = load_pair("corridor")
+    Q = SpaceMapping.from_pair(pair, method="affine").map_floor(corridor_path(pair))
+    assert clearance(pair, Q).min() < 0.0
+
+
+def clearance_local(pair: object, P: np.ndarray) -> np.ndarray:
+    """Signed distance (M,) of local points to the closest local obstacle (m)."""
+    objs = pair.local.objects.values()  # type: ignore[attr-defined]
+    return np.min([o.signed_distance(P) for o in objs], axis=0)
