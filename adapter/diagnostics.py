@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from .mapping import SpaceMapping
 
 CHUNK = 4096  # samples per vectorised batch: bounds the (M, N, 3) temporaries
+WALL_TOL = 0.01  # m: a mapped room sample this far beyond the target room's walls is outside
 
 
 def grid_in_polygon(polygon: npt.ArrayLike, step: float) -> np.ndarray:
@@ -57,6 +58,17 @@ def points_in_polygon(pts: npt.ArrayLike, polygon: npt.ArrayLike) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         xint = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
     return (crosses & (x < xint)).sum(axis=1) % 2 == 1
+
+
+def polygon_signed_distance(pts: npt.ArrayLike, polygon: npt.ArrayLike) -> np.ndarray:
+    """Signed distance (M,) in m of xy points to a simple polygon's boundary, negative inside."""
+    pts = np.asarray(pts, dtype=float)[:, :2]
+    a = np.asarray(polygon, dtype=float)[:, :2]
+    e = np.roll(a, -1, axis=0) - a  # (K, 2) edges
+    rel = pts[:, None, :] - a[None]  # (M, K, 2)
+    t = np.clip((rel * e).sum(-1) / np.maximum((e * e).sum(-1), 1e-300), 0.0, 1.0)
+    d = np.sqrt(((rel - t[..., None] * e) ** 2).sum(-1)).min(axis=1)
+    return np.where(points_in_polygon(pts, a), -d, d)
 
 
 def grid_in_box(lo: npt.ArrayLike, hi: npt.ArrayLike, step: float) -> np.ndarray:
@@ -183,13 +195,19 @@ def roundtrip_report(forward: SpaceMapping, inverse: SpaceMapping, pair: Any,
 
 @dataclass(frozen=True)
 class PairDiagnostics:
-    """Bijectivity report of a SpaceMapping over a pair's local room and objects."""
+    """Bijectivity report of a SpaceMapping over a pair's local room and objects.
+
+    ``floor_outside_fraction``: share of room samples that F_P sends more than ``WALL_TOL`` beyond
+    the target room's walls, ``floor_outside_max_m`` how far (m) the worst one lands outside.
+    """
 
     method: str
     grid: float
     margin: float
     floor: JacobianReport
     objects: dict[str, JacobianReport]
+    floor_outside_fraction: float = 0.0
+    floor_outside_max_m: float = 0.0
 
     @property
     def reports(self) -> list[JacobianReport]:
@@ -211,9 +229,16 @@ def diagnose(mapping: SpaceMapping, pair: Any, grid: float = 0.05,
     The domain is the local scene, or the remote one for an inverse mapping.
     """
     scene = domain_scene(mapping, pair)
-    floor = jacobian_report(mapping.floor, floor_samples(scene.room, grid), "floor")
+    target_room = (pair.local if mapping.inverse else pair.remote).room
+    samples = floor_samples(scene.room, grid)
+    floor = jacobian_report(mapping.floor, samples, "floor")
     objects = {
         name: jacobian_report(m, object_samples(scene.objects[name].aabb, margin, grid), name)
         for name, m in mapping.objects.items()
     }
-    return PairDiagnostics(mapping.method, grid, margin, floor, objects)
+    out = np.concatenate([polygon_signed_distance(mapping.floor.map(samples[i : i + CHUNK]),
+                                                  target_room)
+                          for i in range(0, len(samples), CHUNK)])
+    return PairDiagnostics(mapping.method, grid, margin, floor, objects,
+                           floor_outside_fraction=float(np.mean(out > WALL_TOL)),
+                           floor_outside_max_m=float(max(out.max(), 0.0)))

@@ -66,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     print(_row(diag.floor, rt.floor))
     for name, r in diag.objects.items():
         print(_row(r, rt.objects[name]))
+    print(f"floor: {100 * diag.floor_outside_fraction:.2f} % of the room maps beyond the target "
+          f"room's walls (worst {diag.floor_outside_max_m:.3f} m outside)")
     bad = failures(diag, args.max_cond)
     if bad:
         print("FAIL: " + "; ".join(bad))

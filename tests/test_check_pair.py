@@ -23,7 +23,7 @@ def test_shipped_pairs_pass(name: str, capsys: pytest.CaptureFixture[str]) -> No
 
     assert main(["check-pair", name, "--grid", "0.1"]) == 0
     out = capsys.readouterr().out
-    rows = {line.split()[0]: line.split() for line in out.splitlines()[2:-1]}
+    rows = {line.split()[0]: line.split() for line in out.splitlines()[2:-2]}
     pair = load_pair(name)
     assert set(rows) == {"floor", *pair.object_names}
     for key, cols in rows.items():
@@ -40,7 +40,7 @@ def test_pair_dir_and_other_methods(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check-pair", d, "--method", "naive", "--grid", "0.15"]) == 0
     out = capsys.readouterr().out
     # the naive copy is its own inverse and has det J = 1 everywhere
-    naive = out.split("method naive")[1].splitlines()[2:-1]
+    naive = out.split("method naive")[1].splitlines()[2:-2]
     for line in naive:
         cols = line.split()
         assert float(cols[3]) == 1.0 and float(cols[4]) == 1.0 and float(cols[-2]) == 0.0

@@ -19,6 +19,7 @@ from adapter.diagnostics import (
     jacobian_report,
     object_samples,
     points_in_polygon,
+    polygon_signed_distance,
 )
 from adapter.errors import MappingError
 from adapter.mapping import AffineMap, IdentityMap, Mapping, MappingConfig, SpaceMapping, TPSMap
@@ -259,6 +260,9 @@ def test_grid_sampling_inside_polygon() -> None:
     assert len(pts) * 0.01 == pytest.approx(12.0, rel=0.05)
     assert not points_in_polygon(np.array([[3.0, 3.0]]), L)[0]
     assert points_in_polygon(np.array([[1.0, 3.0], [3.0, 1.0]]), L).all()
+    q = np.array([[1.0, 3.0], [3.0, 3.0], [5.0, 1.0], [1.0, 0.5], [5.0, 5.0]])
+    np.testing.assert_allclose(polygon_signed_distance(q, L),
+                               [-1.0, 1.0, 1.0, -0.5, np.sqrt(10.0)], atol=1e-12)
 
 
 # --- SpaceMapping on a synthetic pair ----------------------------------------------------
@@ -329,6 +333,11 @@ def test_space_mapping_from_pair(method: str) -> None:
     assert rt.objects["box"].max_m < 1e-9  # the box moves rigidly: every map inverts exactly
     diag = sm.diagnose(pair, grid=0.1)
     assert not diag.foldover and diag.floor.n_samples > 1000
+    # corners map to corners and the walls stay straight for every method but the naive copy
+    if method == "naive":
+        assert diag.floor_outside_fraction > 0.2 and diag.floor_outside_max_m > 0.5
+    else:
+        assert diag.floor_outside_max_m < (0.05 if method == "tps" else 0.1)
     with pytest.raises(MappingError, match="no mapping for object 'sofa'"):
         sm.map_object("sofa", S)
 
