@@ -431,8 +431,6 @@ def test_corridor_tps_path_clears_remote_obstacles() -> None:
 
 
 @needs_scenes
-@pytest.mark.xfail(strict=False, reason="shipped corridor: the affine image of the walk still "
-                   "clears the staggered remote cabinets (reported to the scene engineer)")
 def test_corridor_affine_path_hits_remote_obstacle() -> None:
     """Paper Fig. 13 (Jo et al. side): one affine warp sends the same walk into an obstacle."""
     from mjcf_scenes.loader import load_pair
