@@ -86,3 +86,77 @@ def test_errored_cells_fail_the_gate(tmp_path: Path) -> None:
     v = check(rows, [load_rules(_rules(tmp_path, "contact_recall = { min = 0.9 }\n"))[0]])
     assert len(v) == 1 and v[0].rule.metric == "status"
     assert "solver diverged" in v[0].cells[0][1]
+
+
+# ------------------------------------------------------------ plausibility score and tuning
+
+def _row(**kw) -> dict:
+    base = {"status": "ok", "method": "tps", "size": 0.0, "yaw_deg": 0.0}
+    for m, a, u in (("penetration_furniture_max_m", 0.0, 0.0), ("penetration_floor_max_m", 0, 0),
+                    ("float_mean_m", 0.01, 0.01), ("skate_mm", 0.5, 0.5),
+                    ("contact_recall", 1.0, 1.0), ("jerk_mean", 50.0, 50.0),
+                    ("step_length_mean_m", 0.6, 0.6)):
+        base[m], base[f"user_{m}"] = float(a), float(u)
+    base.update(kw)
+    return base
+
+
+def test_score_components_known_answers() -> None:
+    from bench.score import score_row
+
+    s = score_row(_row())
+    assert s["score"] == 5.0 and s["score_mean"] == 5.0
+    # furniture: 5 at 1 cm excess, 1 at 10 cm: 5.5 cm is halfway -> 3
+    assert score_row(_row(penetration_furniture_max_m=0.055))["score"] == pytest.approx(3.0)
+    # relative to the user: the user's own penetration is not held against the avatar
+    r = _row(penetration_furniture_max_m=0.06, user_penetration_furniture_max_m=0.05)
+    assert score_row(r)["score"] == 5.0
+    # stride 80 % longer than the user's -> 1; 15 % -> 5
+    assert score_row(_row(step_length_mean_m=0.6 * 1.8))["score_stride"] == pytest.approx(1.0)
+    assert score_row(_row(step_length_mean_m=0.6 * 1.15))["score_stride"] == pytest.approx(5.0)
+    # recall lost halfway between 0.05 and 0.5 -> 3; min combination
+    s = score_row(_row(contact_recall=1.0 - 0.275, skate_mm=0.5 + 5.5))
+    assert s["score_recall"] == pytest.approx(3.0) and s["score_skate"] == pytest.approx(3.0)
+    assert s["score"] == pytest.approx(3.0) and s["score_mean"] > 3.0
+
+
+def test_acceptable_region_is_contiguous_around_zero() -> None:
+    from bench.score import acceptable_region
+
+    rows = []
+    for y in (-90.0, -45.0, 0.0, 45.0, 90.0):
+        pen = 0.0 if -45 <= y <= 45 else 0.2
+        rows.append(_row(yaw_deg=y, penetration_furniture_max_m=pen))
+    for s in (-0.6, -0.3, 0.3, 0.6):
+        rows.append(_row(size=s, step_length_mean_m=0.6 * (1 + s)))
+    rows.append({"status": "invalid_variant", "method": "tps", "size": -0.9, "yaw_deg": 0.0})
+    reg = acceptable_region(rows)["tps"]
+    assert reg["yaw_range_deg"] == (-45.0, 45.0)
+    # stride ratio |ln| vs bounds ln 1.15 = 0.140 .. ln 1.8 = 0.588: 0.7 -> 0.357 -> 3.06,
+    # 1.3 -> 0.262 -> 3.91, 0.4 -> 0.916 -> 1, 1.6 -> 0.470 -> 2.05
+    assert reg["size_range"] == (-0.3, 0.3)
+    assert reg["size_scores"][-0.3] == pytest.approx(3.06, abs=0.01)
+    assert reg["size_scores"][0.6] == pytest.approx(2.05, abs=0.01)
+    assert reg["paper_yaw_range_deg"] == (-90.0, 60.0)
+
+
+def test_tune_picks_the_minimum(tmp_path: Path) -> None:
+    from bench.tune import TuneError, choose, evaluate_values, load_objective
+
+    def cell(c: Cell) -> dict:
+        b = dict(c.params)["beta"]
+        return {"heading_error_mean_deg": (b - 0.15) ** 2 * 100, "contact_recall": 1.0}
+
+    cells = [Cell(pair="/p", clip="default", yaw_deg=y, params=(("beta", b),))
+             for b in (0.05, 0.1, 0.2, 0.4) for y in (0.0, 30.0)]
+    rows = run_sweep(cells, tmp_path / "s", cell_fn=cell, workers=1, progress=False)
+    obj = tmp_path / "obj.toml"
+    obj.write_text("[objective]\nheading_error_mean_deg = 1.0\ncontact_recall = -1.0\n")
+    table = evaluate_values(rows, "beta", load_objective(obj))
+    assert [t.value for t in table] == [0.05, 0.1, 0.2, 0.4]
+    assert table[1].objective == pytest.approx(0.25 - 1.0)
+    best = choose(table, "beta")  # 0.1 and 0.2 tie (0.25 each): the paper's default wins
+    assert best.value == 0.2
+    obj.write_text("[objective]\nnot_a_metric = 1.0\n")
+    with pytest.raises(TuneError, match="not in the results"):
+        evaluate_values(rows, "beta", load_objective(obj))
