@@ -284,7 +284,11 @@ def execute_cell(cell_fn: CellFn, cell: Cell) -> dict[str, Any]:
     t0 = time.perf_counter()
     row = cell.axes()
     try:
-        row.update(cell_fn(cell))
+        metrics = cell_fn(cell)
+        for k in list(metrics):
+            if k in row:  # e.g. metrics' own clip/pair names: keep the axes, store as *_name
+                metrics[f"{k}_name"] = metrics.pop(k)
+        row.update(metrics)
         row["status"], row["message"] = STATUS_OK, ""
     except VariantError as e:
         row["status"], row["message"] = STATUS_INVALID, str(e)

@@ -37,7 +37,7 @@ def fake_cell(cell: Cell) -> dict[str, float]:
     beta = dict(cell.params).get("beta", 0.2)
     return {"penetration_furniture_max_m": 0.001 * abs(cell.yaw_deg) + 0.01 * abs(cell.size),
             "contact_recall": 1.0 - abs(cell.size) / 2.0, "heading_error_deg": 10.0 * beta,
-            "user_penetration_furniture_max_m": 0.0, "frames": 100.0}
+            "user_penetration_furniture_max_m": 0.0, "frames": 100.0, "clip": "fake_name"}
 
 
 def small_spec(tmp: Path) -> SweepSpec:
@@ -92,6 +92,7 @@ def test_statuses_and_columns(tmp_path: Path) -> None:
     r = next(r for r in ok if r["size"] == 0.1 and r["yaw_deg"] == -45.0)
     assert r["penetration_furniture_max_m"] == pytest.approx(0.046)
     assert r["param_beta"] in (0.1, 0.2) and r["version_numpy"] and r["version_mujoco"]
+    assert r["clip"] == "default" and r["clip_name"] == "fake_name"  # axes are never overwritten
     table = read_results(out / "results.parquet")
     assert len(table) == 60 and (out / "results.csv").exists()
     assert len(read_results(out / "results.csv")) == 60
