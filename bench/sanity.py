@@ -350,8 +350,13 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
     for s, e in _runs(~finite):
         anomalies.append(Event("nan", "*", s + off, e + off, float(e - s + 1),
                                f"{e - s + 1} frame(s) with NaN/inf values"))
-    root_pos = np.where(finite[:, None], motion.root_pos, 0.0)
-    rots = np.where(finite[:, None, None], motion.rotations, np.array([1.0, 0, 0, 0]))
+    root_pos, rots = motion.root_pos, motion.rotations
+    if not finite.all():  # hold the last finite frame over NaN frames (no artificial jumps)
+        if not finite.any():
+            raise MotionError(f"inspect {motion.source}: every frame has NaN/inf values")
+        idx = np.maximum.accumulate(np.where(finite, np.arange(F), -1))
+        idx = np.where(idx < 0, int(np.argmax(finite)), idx)
+        root_pos, rots = root_pos[idx], rots[idx]
     clean = Motion(skel, fps, root_pos, rots, motion.source)
     pos, rot = fk(skel, root_pos, rots)
     parts, how = _parts(skel)
