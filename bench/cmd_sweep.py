@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import time
 from collections import Counter
 from pathlib import Path
@@ -21,6 +22,9 @@ HELP = "sweep remote-space variants (room size x object yaw x method x params x 
 
 def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> None:
     """The grid options shared by ``sweep`` and ``tune``."""
+    # let "--size -0.5:0.8:0.1" through as a value: argparse only treats plain negative numbers
+    # as values (private hook; "--size=-0.5:0.8:0.1" works on any Python)
+    parser._negative_number_matcher = re.compile(r"^-\d*\.?\d+([:,][-+\d.:,]*)?$")
     parser.add_argument("--pair", required=required,
                         help="pair folder (local.xml used as the base) or a shipped pair name")
     parser.add_argument("--motion", nargs="+", default=["default"], metavar="CLIP",

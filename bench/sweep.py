@@ -438,7 +438,8 @@ def _bar(total: int, initial: int, progress: bool):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, unit="cell", desc="sweep", dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, unit="cell", desc="sweep", dynamic_ncols=True,
+                mininterval=0.5)
 
 
 def _run_local(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None, bar) -> None:
