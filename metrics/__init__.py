@@ -1,1 +1,27 @@
 """Plausibility metrics: pure functions on arrays, each with its formula and unit."""
+
+from .contact import (
+    CONTACT_DIST_M,
+    contact_error,
+    contact_scores,
+    contacts_from_distance,
+    contacts_from_labels,
+)
+from .locomotion import foot_strikes, locomotion_collision_frames, planted, step_lengths
+from .penetration import (
+    furniture_penetration,
+    ground_float,
+    ground_penetrate,
+    non_collision_fraction,
+)
+from .skating import skate_mm, skate_ratio
+from .smoothness import acceleration, jerk, smoothness
+from .timing import timing_summary
+
+__all__ = [
+    "CONTACT_DIST_M", "acceleration", "contact_error", "contact_scores",
+    "contacts_from_distance", "contacts_from_labels", "foot_strikes", "furniture_penetration",
+    "ground_float", "ground_penetrate", "jerk", "locomotion_collision_frames",
+    "non_collision_fraction", "planted", "skate_mm", "skate_ratio", "smoothness", "step_lengths",
+    "timing_summary",
+]

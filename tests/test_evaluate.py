@@ -1,0 +1,91 @@
+"""evaluate(): identity pair gives avatar == user; contact pairing kept / lost; labels; targets."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from test_probe import SOLE_BELOW_ROOT, humanoid, identity, scene
+
+from adapter.roles import roles_for
+from adapter.skeleton import Motion, fk
+from bench.errors import BenchError
+from bench.evaluate import evaluate
+
+REQUIRED = ("penetration_furniture_max_m", "penetration_furniture_mean_m",
+            "penetration_floor_max_m", "float_mean_m", "skate_mm", "skate_ratio",
+            "contact_precision", "contact_recall", "contact_error_mean_m",
+            "locomotion_collision_frames", "jerk_mean", "step_length_mean_m")
+
+
+def test_identity_pair_on_cmu_walk_gives_equal_metrics(cmu_dir):
+    from adapter.bvh import read_bvh
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    m = read_bvh(cmu_dir / "07_01.bvh").drop_first()
+    m.root_pos[:, 0] += 2.0  # walk through the office, past the chairs
+    office = load_pair(pair_dir("office"))
+    pair = SimpleNamespace(local=office.local, remote=office.local)
+    ev = evaluate(m, m, pair, roles_for(m.skeleton), timing_ms=np.full(len(m), 2.0))
+    user, avatar = ev.summary["user"], ev.summary["avatar"]
+    for k in REQUIRED:
+        assert avatar[k] == user[k], k
+    assert avatar["contact_precision"] == 1.0 and avatar["contact_recall"] == 1.0
+    assert avatar["step_length_ratio"] == 1.0 and avatar["adapter_ms_median"] == 2.0
+    assert 0.5 < user["step_length_mean_m"] < 0.9  # a real walk's step
+    for v in ev.per_frame.values():
+        assert len(v) == len(m)
+
+
+@pytest.fixture(scope="module")
+def hand_on_table():
+    """A standing humanoid whose left hand rests on a table top (sphere 5 mm above it)."""
+    skel = humanoid()
+    root = np.array([0.0, 0.0, SOLE_BELOW_ROOT])
+    pos, _ = fk(skel, root, identity(skel))
+    hand = pos[skel.index("lHand")] + np.array([0.06, 0, 0])
+    top = hand[2] - 0.045 - 0.005
+
+    def table(x: float) -> str:
+        return (f'<body name="table" pos="{x} 0 {top / 2}"><geom type="box" '
+                f'size="0.2 0.3 {top / 2}"/></body>')
+
+    F = 30
+    motion = Motion(skel, 30.0, np.tile(root, (F, 1)), identity(skel, F))
+    return skel, motion, table, hand
+
+
+def test_contact_kept_and_lost(hand_on_table):
+    skel, motion, table, hand = hand_on_table
+    roles = roles_for(skel)
+    labels = np.full((len(motion), 5), "", dtype=object)
+    labels[:, 1] = "table"
+    kept = SimpleNamespace(local=scene(table(hand[0])), remote=scene(table(hand[0])))
+    ev = evaluate(motion, motion, kept, roles, labels=labels)
+    assert ev.summary["user"]["contact_recall"] == 1.0  # labels agree with geometry
+    assert ev.summary["user"]["contact_error_mean_m"] == pytest.approx(0.005, abs=1e-3)
+    assert ev.summary["avatar"]["contact_recall"] == 1.0
+    assert ev.summary["avatar"]["contact_precision"] == 1.0
+    assert set(ev.per_frame["avatar_contact_lhand"]) == {"table"}
+    lost = SimpleNamespace(local=kept.local, remote=scene(table(hand[0] + 1.0)))
+    ev = evaluate(motion, motion, lost, roles, labels=labels)
+    assert ev.summary["avatar"]["contact_recall"] == 0.0
+    assert ev.summary["avatar"]["contact_error_mean_m"] == pytest.approx(0.5)  # capped: distmax
+    targets = np.full((len(motion), 5, 3), np.nan)
+    targets[:, 1] = fk(skel, motion.root_pos, motion.rotations)[0][:, skel.index("lHand")]
+    targets[:, 1, 2] += 0.03
+    ev = evaluate(motion, motion, lost, roles, labels=labels, targets=targets)
+    assert ev.summary["avatar"]["contact_error_mean_m"] == pytest.approx(0.03)
+
+
+def test_geometric_contacts_without_labels_and_bad_inputs(hand_on_table):
+    skel, motion, table, hand = hand_on_table
+    pair = SimpleNamespace(local=scene(table(hand[0])), remote=scene(table(hand[0] + 1.0)))
+    ev = evaluate(motion, motion, pair, roles_for(skel))
+    assert ev.summary["user"]["contact_frames"] == len(motion)  # hand within 2 cm: a contact
+    assert ev.summary["avatar"]["contact_recall"] == 0.0
+    with pytest.raises(BenchError, match="labels"):
+        evaluate(motion, motion, pair, roles_for(skel), labels=np.zeros((3, 5)))
+    with pytest.raises(BenchError, match="frames"):
+        evaluate(motion, motion.slice(0, 10), pair, roles_for(skel))

@@ -1,0 +1,145 @@
+"""MuJoCo probe: known-answer penetration depths and distances, FK agreement, throughput."""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+import pytest
+
+from adapter.roles import roles_for
+from adapter.rotations import rotvec_to_quat
+from adapter.skeleton import Motion, Skeleton, fk
+from bench.avatar_model import BodyShape, build_avatar_model
+from bench.errors import BenchError
+from bench.probe import Probe
+
+# A small T-posed humanoid with CMU Daz names (z up, forward -y, left +x), metres.
+ROWS = [
+    ("hip", None, (0, 0, 0)), ("abdomen", "hip", (0, 0, 0.10)), ("chest", "abdomen", (0, 0, 0.20)),
+    ("neck", "chest", (0, 0, 0.22)), ("head", "neck", (0, 0, 0.10)),
+]
+for s, x in (("l", 1.0), ("r", -1.0)):
+    ROWS += [
+        (f"{s}Collar", "chest", (0.03 * x, 0, 0.17)),
+        (f"{s}Shldr", f"{s}Collar", (0.15 * x, 0, 0)),
+        (f"{s}ForeArm", f"{s}Shldr", (0.28 * x, 0, 0)),
+        (f"{s}Hand", f"{s}ForeArm", (0.25 * x, 0, 0)),
+        (f"{s}Buttock", "hip", (0.05 * x, 0, -0.03)),
+        (f"{s}Thigh", f"{s}Buttock", (0.04 * x, 0, -0.05)),
+        (f"{s}Shin", f"{s}Thigh", (0, 0, -0.42)),
+        (f"{s}Foot", f"{s}Shin", (0, 0, -0.42)),
+    ]
+SOLE_BELOW_ROOT = 0.03 + 0.05 + 0.42 + 0.42 + BodyShape().ankle_height  # 0.99 m
+FOREARM = 0.25
+
+
+def humanoid() -> Skeleton:
+    names = tuple(r[0] for r in ROWS)
+    parents = np.array([-1 if r[1] is None else names.index(r[1]) for r in ROWS])
+    ends = {"lHand": (0.08, 0, 0), "rHand": (-0.08, 0, 0), "lFoot": (0, -0.13, -0.04),
+            "rFoot": (0, -0.13, -0.04), "head": (0, 0, 0.2)}
+    ends = {names.index(k): np.array(v, dtype=float) for k, v in ends.items()}
+    return Skeleton(names, parents, np.array([r[2] for r in ROWS], dtype=float), ends)
+
+
+def identity(skel: Skeleton, frames: int | None = None) -> np.ndarray:
+    q = np.zeros((skel.n_joints, 4))
+    q[:, 0] = 1.0
+    return q if frames is None else np.broadcast_to(q, (frames, *q.shape)).copy()
+
+
+def scene(bodies: str = "") -> str:
+    return ('<mujoco><worldbody><geom name="floor" type="plane" size="10 10 0.1"/>'
+            f"{bodies}</worldbody></mujoco>")
+
+
+@pytest.fixture(scope="module")
+def skel() -> Skeleton:
+    return humanoid()
+
+
+def test_standing_skeleton_touches_floor_without_penetration(skel):
+    probe = Probe(scene(), skel, roles_for(skel))
+    fr = probe.measure(np.array([0, 0, SOLE_BELOW_ROOT]), identity(skel))
+    assert abs(fr.lowest) < 1e-9
+    assert fr.depth[:, 0].max() < 1e-9  # no floor penetration
+    assert np.allclose(fr.key_height[3:], 0.0, atol=1e-9)  # both soles on the floor
+    # 2 cm lower: 2 cm ground penetration, from the contacts and from the geometry
+    fr = probe.measure(np.array([0, 0, SOLE_BELOW_ROOT - 0.02]), identity(skel))
+    assert fr.depth[:, 0].max() == pytest.approx(0.02, abs=1e-3)
+    assert fr.lowest == pytest.approx(-0.02, abs=1e-9)
+
+
+def test_forearm_capsule_three_cm_into_table(skel):
+    """Arm horizontal along +x at height z; a narrow table under the forearm's middle, its top
+    3 cm above the capsule's lowest point (radius 0.04): depth 0.03 m; the hand sphere beside it
+    is at a known distance (mj_geomDistance pass, beyond the contact margin)."""
+    roles = roles_for(skel)
+    root = np.array([0.0, 0.0, 1.5])
+    pos, _ = fk(skel, root, identity(skel))
+    elbow = pos[skel.index("lForeArm")]
+    mid_x = elbow[0] + FOREARM / 2
+    top = elbow[2] - BodyShape().forearm + 0.03
+    table = (f'<body name="table" pos="{mid_x} 0 {top / 2}">'
+             f'<geom type="box" size="0.05 0.2 {top / 2}"/></body>')
+    probe = Probe(scene(table), skel, roles)
+    fr = probe.measure(root, identity(skel))
+    geoms = probe.avatar.geom_joint
+    forearm_geom = np.nonzero(geoms == skel.index("lForeArm"))[0]
+    assert fr.depth[forearm_geom, 1].max() == pytest.approx(0.03, abs=1e-3)
+    assert fr.depth[:, 1].max() == pytest.approx(0.03, abs=1e-3)
+    # hand sphere: centre 6 cm beyond the wrist, radius 4.5 cm; table edge at mid + 5 cm
+    hand_dist = (elbow[0] + FOREARM + 0.06 - BodyShape().hand) - (mid_x + 0.05)
+    assert fr.key_dist[1, 0] == pytest.approx(hand_dist, abs=1e-3)
+    assert fr.key_dist[2, 0] > 0.5 - 1e-9  # right hand far away: capped at distmax
+
+
+def test_joint_positions_match_adapter_fk(skel):
+    rng = np.random.default_rng(0)
+    F = 20
+    rot = rotvec_to_quat(rng.normal(scale=0.6, size=(F, skel.n_joints, 3)))
+    root = rng.normal(size=(F, 3)) + np.array([0, 0, 1.0])
+    res = Probe(scene(), skel, roles_for(skel)).measure_motion(Motion(skel, 30.0, root, rot))
+    pos, _ = fk(skel, root, rot)
+    np.testing.assert_allclose(res.joint_pos, pos, atol=1e-9)
+
+
+def test_no_self_collision_and_single_frame_matches_motion(skel):
+    rng = np.random.default_rng(1)
+    rot = rotvec_to_quat(rng.normal(scale=1.0, size=(10, skel.n_joints, 3)))
+    root = np.tile([0.0, 0.0, 5.0], (10, 1))  # in the air: nothing to touch but itself
+    probe = Probe(scene(), skel, roles_for(skel))
+    res = probe.measure_motion(Motion(skel, 30.0, root, rot))
+    assert res.depth.max() == 0.0
+    d = probe.data
+    d.qpos[:] = probe.avatar.qpos_of(root[3], rot[3])
+    mujoco.mj_kinematics(probe.model, d)
+    mujoco.mj_collision(probe.model, d)
+    assert d.ncon == 0
+    one = probe.measure(root[3], rot[3])
+    assert one.lowest == res.lowest[3]
+    np.testing.assert_array_equal(one.key_dist, res.key_dist[3])
+
+
+def test_bad_scene_is_a_bench_error(skel):
+    with pytest.raises(BenchError, match="no floor"):
+        build_avatar_model("<mujoco><worldbody/></mujoco>", skel, roles_for(skel))
+    with pytest.raises(BenchError, match="MuJoCo rejects"):
+        build_avatar_model("<mujoco><worldbody><geom type='box'/>", skel, roles_for(skel))
+
+
+def test_probe_throughput_on_cmu_clip(cmu_dir):
+    from adapter.bvh import read_bvh
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    m = read_bvh(cmu_dir / "07_01.bvh").drop_first()
+    probe = Probe(load_pair(pair_dir("office")).local, m.skeleton, roles_for(m.skeleton))
+    probe.measure_motion(m)
+    t0 = time.perf_counter()
+    res = probe.measure_motion(m)
+    fps = len(m) / (time.perf_counter() - t0)
+    print(f"probe throughput: {fps:.0f} frames/s ({len(m)} frames, office local)")
+    assert fps > 2000  # target 10k on an idle core; loose bound for shared CI machines
+    assert res.joint_pos.shape == (len(m), m.skeleton.n_joints, 3)
