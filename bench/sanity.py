@@ -289,12 +289,16 @@ def _floor(motion: Motion, parts: _Parts, pos: np.ndarray, rot: np.ndarray, cfg:
            exclude: np.ndarray | None) -> tuple[float, int]:
     feet = _foot_points(motion.skeleton, parts, pos, rot)
     lows: list[float] = []
-    min_len = max(1, int(round(cfg.min_contact_s * motion.fps)))
-    for pts in feet.values():
-        _, h_slow, still = _foot_low(pts, motion.fps, cfg.stance_speed)
-        if exclude is not None:
-            still &= ~exclude
-        lows += [float(h_slow[s:e + 1].min()) for s, e in _runs(still, min_len)]
+    # runs have short stances with rolling feet: if no stance is found, relax once
+    for speed, min_s in ((cfg.stance_speed, cfg.min_contact_s), (2 * cfg.stance_speed, 0.0)):
+        min_len = max(1, int(round(min_s * motion.fps)))
+        for pts in feet.values():
+            _, h_slow, still = _foot_low(pts, motion.fps, speed)
+            if exclude is not None:
+                still &= ~exclude
+            lows += [float(h_slow[s:e + 1].min()) for s, e in _runs(still, min_len)]
+        if lows:
+            break
     if not lows:  # no stance phase found (a jump, a very short clip): lowest foot point overall
         allh = np.concatenate([pts[..., 2].ravel() for pts in feet.values()])
         ok = np.isfinite(allh)
