@@ -185,12 +185,13 @@ def test_feet_rest_on_floor_during_stance(cmu_dir: Path) -> None:
         assert a[:, 2].max() > np.median(stance) + 0.1  # it does lift in swing
 
 
-def test_amc_bvh_pybvh_round_trip(cmu_dir: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("trial", sorted(TRIAL_FRAMES))
+def test_amc_bvh_pybvh_round_trip(cmu_dir: Path, tmp_path: Path, trial: str) -> None:
     """AMC -> our BVH writer -> the independent pybvh reader: same joint world positions."""
     bvh = pytest.importorskip("adapter.bvh")
     pybvh = pytest.importorskip("pybvh")
-    m = read_asf_amc(cmu_dir / "16.asf", cmu_dir / "16_19.amc").slice(0, 120)
-    out = tmp_path / "16_19.bvh"
+    m = read_asf_amc(cmu_dir / "16.asf", cmu_dir / f"{trial}.amc")
+    out = tmp_path / f"{trial}.bvh"
     bvh.write_bvh(m, out)
     b = pybvh.Bvh.from_file(out)
     joints = [n for n in b.nodes if not n.is_end_site()]
