@@ -326,18 +326,27 @@ class SceneObject:
         return self.geom_roles.index(role) if role in self.geom_roles else None
 
     @cached_property
+    def _local_boxes(self) -> np.ndarray:
+        """(G, 2, 3) bounds of each geom's own bounding box, in the object frame."""
+        out = []
+        for g in self.geoms:
+            c = (g.pos + g.box_corners_local() @ g.rot.T - self.pos) @ self.rot
+            out.append(np.stack([c.min(axis=0), c.max(axis=0)]))
+        return np.stack(out)
+
+    @cached_property
     def seat_geom(self) -> int | None:
         """Index of the seat geom: the one named NAME.seat, else for seats the geom with the
-        largest horizontal area whose top is 0.25-0.65 m above the floor; None otherwise."""
+        largest horizontal area whose top is 0.25-0.65 m above the floor; None otherwise.
+        Chosen in the object's own frame, so the choice survives any rigid motion."""
         named = self._role_geom("seat")
         if named is not None or not self.is_seat:
             return named
         best, area = None, 0.0
-        for i, g in enumerate(self.geoms):
-            lo, hi = g.world_aabb
-            top = hi[2] - self.floor_z
+        lift = self.pos[2] - self.floor_z
+        for i, (lo, hi) in enumerate(self._local_boxes):
             a = float(np.prod(hi[:2] - lo[:2]))
-            if 0.25 <= top <= 0.65 and a > area:
+            if 0.25 <= hi[2] + lift <= 0.65 and a > area + 1e-9:
                 best, area = i, a
         return best
 
@@ -365,9 +374,9 @@ class SceneObject:
             return None
         back = self._role_geom("back")
         if back is None:
-            tops = [g.world_aabb[1, 2] for g in self.geoms]
+            tops = self._local_boxes[:, 1, 2]
             k = int(np.argmax(tops))
-            back = k if tops[k] > c[2] + 0.15 else None
+            back = k if tops[k] > self._local_boxes[self.seat_geom, 1, 2] + 0.15 else None
         if back is not None:
             lo, hi = self.geoms[back].world_aabb
             v = c[:2] - (lo[:2] + hi[:2]) / 2
@@ -378,11 +387,12 @@ class SceneObject:
 
     @cached_property
     def top_geom(self) -> int:
-        """Index of the top surface geom: NAME.top if named, else the geom with the highest top."""
+        """Index of the top surface geom: NAME.top if named, else the geom with the highest top
+        in the object frame (the first one on ties)."""
         named = self._role_geom("top")
         if named is not None:
             return named
-        return int(np.argmax([g.world_aabb[1, 2] for g in self.geoms]))
+        return int(np.argmax(self._local_boxes[:, 1, 2] + 1e-9 * np.arange(len(self.geoms))[::-1]))
 
     @property
     def top_center(self) -> np.ndarray:
