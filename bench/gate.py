@@ -8,9 +8,9 @@ Rules file (TOML)::
 
 A metric name is a results column (avatar metrics as in metrics.json's ``avatar`` block, the
 user's with ``user_``). An unknown name is an error, never a pass. Only cells with status ok are
-checked against the rules; a cell with status error violates the implicit rule ``status``
-(invalid variants are reported by the sweep and skipped). NaN violates a rule unless the rule
-says ``allow_nan = true``.
+checked against the rules (``score`` of bench.score is added to every row); a cell with status
+error violates the implicit rule ``status`` (invalid variants are reported by the sweep and
+skipped). NaN violates a rule unless the rule says ``allow_nan = true``.
 """
 
 from __future__ import annotations
@@ -106,11 +106,14 @@ def load_rows(path: str | Path) -> list[dict[str, Any]]:
 
         row = flatten_metrics(m)
         row.update(status="ok", cell_id=p.name, method=m.get("method", ""))
-        return [row]
+        from bench.score import add_scores
+
+        return add_scores([row])
+    from bench.score import add_scores
     from bench.sweep import SweepError, read_results
 
     try:
-        return read_results(p)
+        return add_scores(read_results(p))
     except SweepError as e:
         raise GateError(str(e)) from e
 

@@ -160,3 +160,13 @@ def test_tune_picks_the_minimum(tmp_path: Path) -> None:
     obj.write_text("[objective]\nnot_a_metric = 1.0\n")
     with pytest.raises(TuneError, match="not in the results"):
         evaluate_values(rows, "beta", load_objective(obj))
+
+
+def test_shipped_gates_toml_parses_and_names_real_metrics() -> None:
+    from bench.cmd_gate import DEFAULT_RULES
+    from bench.plots import METRIC_INFO
+
+    rules = load_rules(DEFAULT_RULES)
+    assert len(rules) >= 6
+    known = set(METRIC_INFO) | {"adapter_ms_median", "adapter_ms_p99"}
+    assert {r.metric for r in rules} <= known
