@@ -49,12 +49,14 @@ class AdapterConfig:
     lambda_f: float = 10.0
     lambda_p_limb: float = 1e-5
     # --- Sec. 8 / 9.1: weight of the previous frame in the temporal blend, at ``blend_ref_fps``.
-    # The paper states 0.6 per frame; its frame rate is not given, we assume 30 fps (Unity
-    # default) and convert to a time constant tau = -1/(fps_ref ln 0.6) = 65 ms, so that the blend
-    # weight at f fps is 0.6 ** (fps_ref / f) (0.88 at 120 fps): clips at 30 and 120 fps smooth
-    # alike.
+    # The paper states 0.6 per frame without its frame rate. We read it, as NOTES.md does (its
+    # "~1.5 frames behind at 120 fps"), as 0.6 per frame at 120 fps (the mocap rate) and convert
+    # it to a time constant tau = -1 / (fps_ref ln 0.6) = 16 ms: the weight at f fps is
+    # 0.6 ** (fps_ref / f) (0.13 at 30 fps), so 30 and 120 fps clips smooth alike. Reading it at
+    # 30 fps instead (tau = 65 ms) makes planted feet trail their targets by ~1.5 cm at walking
+    # speed in a 15 % larger room (measured; 4 mm with the 120 fps reading).
     blend_prev: float = 0.6
-    blend_ref_fps: float = 30.0
+    blend_ref_fps: float = 120.0
     # Frame rate used by ``Adapter.step`` when no ``dt`` is given (``run`` uses motion.fps).
     fps: float = 120.0
     # --- Ablation switches (Figs. 7, 8, 10): disable E_r, E_S, E_o (all stages), E_f, Sec. 8

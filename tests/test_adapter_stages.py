@@ -45,9 +45,10 @@ def test_config_defaults_are_the_papers() -> None:
 
 def test_blend_weight_is_per_second() -> None:
     c = AdapterConfig()
-    assert c.blend_weight(1 / 30) == pytest.approx(0.6)
+    assert c.blend_weight(1 / 120) == pytest.approx(0.6)
     # four 120 fps steps decay the previous state exactly like one 30 fps step
-    assert c.blend_weight(1 / 120) ** 4 == pytest.approx(0.6)
+    assert c.blend_weight(1 / 120) ** 4 == pytest.approx(c.blend_weight(1 / 30))
+    assert c.replace(blend_ref_fps=30.0).blend_weight(1 / 30) == pytest.approx(0.6)
     assert c.replace(blend=False).blend_weight(1 / 30) == 0.0
 
 

@@ -1,0 +1,389 @@
+"""Acceptance tests of the online adapter (paper Sec. 5-8) on real CMU walks and synthetic clips.
+
+Rooms are built here from boxes (mjcf_scenes.scene types) with control points at the box
+corners and room corners, so the remote room is a known transform of the local one and the
+expected avatar motion is known in closed form.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adapter.adapter import Adapter
+from adapter.config import AdapterConfig
+from adapter.roles import roles_for
+from adapter.rotations import quat_to_mat, rotvec_to_quat
+from adapter.skeleton import Frame, Motion, fk
+from mjcf_scenes.scene import Geom, Scene, SceneObject, SpacePair
+
+ROOM = np.array([[-3.0, -3.0], [4.0, -3.0], [4.0, 3.0], [-3.0, 3.0]])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _box_corners(center, half, yaw) -> np.ndarray:
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    return np.asarray(center) + (signs * half) @ _rz(yaw).T
+
+
+def _scene(name: str, room: np.ndarray, boxes: dict[str, tuple]) -> Scene:
+    """Scene of one box per object; cps: 8 box corners + top centre; floor: room + footprints."""
+    objects, cps = {}, {}
+    floor_names, floor_pts = [], []
+    for i, (x, y) in enumerate(room):
+        floor_names.append(f"cp.floor.room{i}")
+        floor_pts.append([x, y, 0.0])
+    for n, (center, half, yaw) in boxes.items():
+        center, half = np.asarray(center, float), np.asarray(half, float)
+        g = Geom("box", center, _rz(yaw), half, name=n)
+        objects[n] = SceneObject(n, center, _rz(yaw), (g,), kind="box")
+        c = _box_corners(center, half, yaw)
+        top = center + [0, 0, half[2]]
+        cps[n] = (tuple(f"cp.{n}.{k}" for k in range(9)), np.vstack([c, top]))
+        for k in range(0, 8, 2):  # the 4 bottom corners (z = -1 in the sign table)
+            floor_names.append(f"cp.floor.{n}{k}")
+            floor_pts.append([c[k, 0], c[k, 1], 0.0])
+    cps["floor"] = (tuple(floor_names), np.array(floor_pts))
+    return Scene(Path(name), name, room, 0.0, objects, cps, "")
+
+
+def make_pair(boxes: dict[str, tuple], room_scale: float = 1.0, room_yaw: float = 0.0,
+              room_shift=(0.0, 0.0), obj_tf: dict | None = None, floor_follows: bool = True
+              ) -> SpacePair:
+    """Local scene from ``boxes`` {name: (center, half, yaw)} and a transformed remote one.
+
+    ``obj_tf[name] = (dyaw, (dx, dy), zscale)`` turns an object about its centre, shifts it and
+    scales its height about the floor; then the whole room is scaled by ``room_scale`` about the
+    origin (objects keep their size), rotated by ``room_yaw`` and shifted by ``room_shift``.
+    ``floor_follows=False`` leaves the remote floor control points of the footprints where the
+    local ones are (F_P = identity in an unchanged room), to isolate F_O in ablations.
+    """
+    obj_tf = obj_tf or {}
+    R2, t2 = _rz(room_yaw)[:2, :2], np.asarray(room_shift, float)
+    remote_boxes = {}
+    for n, (center, half, yaw) in boxes.items():
+        dyaw, (dx, dy), zs = obj_tf.get(n, (0.0, (0.0, 0.0), 1.0))
+        c = np.array(center, float) + [dx, dy, 0.0]
+        c[2] *= zs
+        h = np.array(half, float) * [1, 1, zs]
+        c[:2] = room_scale * (R2 @ c[:2]) + t2
+        remote_boxes[n] = (c, h, yaw + dyaw + room_yaw)
+    room_r = room_scale * ROOM @ R2.T + t2 if room_scale else ROOM
+    local = _scene("local", ROOM, boxes)
+    remote = _scene("remote", room_r, remote_boxes)
+    if not floor_follows:
+        remote.control_points["floor"] = local.control_points["floor"]
+    return SpacePair("test", Path("test"), local, remote)
+
+
+@pytest.fixture(scope="module")
+def walk(cmu_dir) -> Motion:
+    from adapter.bvh import read_bvh
+
+    return read_bvh(cmu_dir / "07_01.bvh").drop_first().slice(0, 300)
+
+
+def _positions(m: Motion) -> np.ndarray:
+    return m.positions()
+
+
+# ---------------------------------------------------------------- identity
+def test_identity_walk_is_user_motion(walk: Motion) -> None:
+    boxes = {"chair": ((1.0, 0.8, 0.25), (0.25, 0.25, 0.25), 0.3)}
+    local = _scene("local", ROOM, boxes)
+    pair = SpacePair("same", Path("same"), local, local)
+    ad = Adapter(pair, walk.skeleton, roles_for(walk.skeleton))
+    avatar = ad.run(walk)
+    err = np.abs(_positions(avatar) - _positions(walk)).max()
+    assert err < 1e-3
+
+
+def test_identity_sit_is_user_motion(skel) -> None:
+    clip, pair, _ = sit_clip(skel)
+    same = SpacePair("same", Path("same"), pair.local, pair.local)
+    avatar, diags = Adapter(same, clip.skeleton, roles_for(clip.skeleton)).run(
+        clip, return_diagnostics=True)
+    assert max(d.importance[0] for d in diags) > 0.9  # the pelvis really is on the seat
+    assert np.abs(_positions(avatar) - _positions(clip)).max() < 1e-3
+
+
+# ---------------------------------------------------------------- rigid rooms
+@pytest.mark.parametrize("yaw_deg,shift", [(0.0, (2.0, -1.5)), (40.0, (0.5, 0.3)),
+                                           (-120.0, (0.0, 0.0))])
+def test_rigidly_moved_room_moves_avatar_rigidly(walk: Motion, yaw_deg, shift) -> None:
+    boxes = {"chair": ((1.0, 0.8, 0.25), (0.25, 0.25, 0.25), 0.3)}
+    th = math.radians(yaw_deg)
+    pair = make_pair(boxes, room_yaw=th, room_shift=shift)
+    avatar = Adapter(pair, walk.skeleton, roles_for(walk.skeleton)).run(walk)
+    R = _rz(th)
+    expect = _positions(walk) @ R.T + [shift[0], shift[1], 0.0]
+    assert np.abs(_positions(avatar) - expect).max() < 1e-3
+    Ru = quat_to_mat(walk.rotations[:, 0])
+    Ra = quat_to_mat(avatar.rotations[:, 0])
+    rel = np.einsum("ab,fbc,fdc->fad", R, Ru, Ra)  # R Ru Ra^T = I when rigid
+    ang = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+    assert ang.max() < 0.5
+
+
+# ---------------------------------------------------------------- locomotion
+def test_scaled_room_root_follows_floor_map_and_feet_stay_planted(walk: Motion) -> None:
+    s = 1.15
+    pair = make_pair({}, room_scale=s)
+    roles = roles_for(walk.skeleton)
+    ad = Adapter(pair, walk.skeleton, roles)
+    avatar, diags = ad.run(walk, return_diagnostics=True)
+    user_root = walk.root_pos
+    np.testing.assert_allclose(avatar.root_pos[:, :2], s * user_root[:, :2], atol=0.01)
+    fps = walk.fps
+    pu, pa = _positions(walk), _positions(avatar)
+    w = 6  # speeds over 50 ms windows: per-frame differences at 120 fps are mostly noise
+    for foot in roles.foot:
+        vu = np.linalg.norm(pu[w:, foot] - pu[:-w, foot], axis=1) * fps / w
+        va = np.linalg.norm(pa[w:, foot] - pa[:-w, foot], axis=1) * fps / w
+        # CMU ankles never stand still (heel-to-toe roll, marker noise: >= 3 cm/s), so stance =
+        # the user's slowest 20 % of frames. There the avatar's ankle may move s times as fast
+        # (the stride is scaled); on average it must not skate more than 1 cm/s beyond that, and
+        # it stays within 1 cm of its F_P target (at heel strike the straight leg cannot quite
+        # reach it in a larger room: the 90th percentile of the excess is ~4 cm/s, see report).
+        stance = vu < np.percentile(vu, 20)
+        skate = va[stance] - s * vu[stance]
+        assert np.mean(skate) < 0.01
+        k = 3 if foot == roles.foot[0] else 4
+        tp = np.array([d.targets_P[k] for d in diags])[w:]
+        assert np.linalg.norm(pa[w:, foot] - tp, axis=1)[stance].max() < 0.01
+
+
+# ---------------------------------------------------------------- synthetic clips
+def _lateral_flex(skel, roles) -> tuple[np.ndarray, np.ndarray]:
+    """Unit lateral axis (left) and forward axis of the rest pose."""
+    from adapter.kinematics import KinematicModel
+
+    km = KinematicModel(skel)
+    lat = km.rest_pos[roles.hip[0]] - km.rest_pos[roles.hip[1]]
+    lat /= np.linalg.norm(lat)
+    fwd = np.cross(lat, [0, 0, 1.0])
+    return lat, fwd / np.linalg.norm(fwd)
+
+
+@pytest.fixture(scope="module")
+def skel(walk: Motion):
+    """The CMU skeleton (the synthetic clips reuse it)."""
+    return walk.skeleton
+
+
+def _pose(skel, roles, hip_flex: float, knee_flex: float, arm_down: float,
+          reach: float = 0.0) -> np.ndarray:
+    """Local rotations (J, 4): legs flexed about the lateral axis, arms lowered from the T-pose."""
+    lat, fwd = _lateral_flex(skel, roles)
+    q = np.zeros((skel.n_joints, 4))
+    q[:, 0] = 1.0
+    for s in (0, 1):
+        q[roles.hip[s]] = rotvec_to_quat(-hip_flex * lat)  # thigh swings forward
+        q[roles.knee[s]] = rotvec_to_quat(knee_flex * lat)  # shin swings back
+        sign = 1.0 if s == 0 else -1.0
+        # arms: from horizontal to down by arm_down about the forward axis, then forward
+        q[roles.shoulder[s]] = rotvec_to_quat(-sign * arm_down * fwd + reach * lat * 0.0)
+    return q
+
+
+def sit_clip(skel, fps: float = 120.0):
+    """Walk-free sit clip: approach by sliding 1.2 m, sit on a box seat, stand, leave.
+
+    Feet are kept on the floor by placing the root so the ankles stay put while the legs flex.
+    Returns (motion, pair with the chair moved/rotated in the remote room, seat info).
+    """
+    roles = roles_for(skel)
+    lat, fwd = _lateral_flex(skel, roles)
+    T = int(5 * fps)
+    t = np.arange(T) / fps
+    # phases: approach 0-1.5 s, sit 1.5-2.5, seated 2.5-3, stand 3-4, leave 4-5
+    sit = np.clip((t - 1.5) / 1.0, 0, 1) - np.clip((t - 3.0) / 1.0, 0, 1)
+    sit = 0.5 - 0.5 * np.cos(np.pi * sit)
+    travel = np.clip(t / 1.5, 0, 1) - np.clip((t - 4.0) / 1.0, 0, 1)
+    travel = 0.5 - 0.5 * np.cos(np.pi * travel)
+    rots = np.stack([_pose(skel, roles, 1.45 * a, 1.45 * a, 1.2) for a in sit])
+    # feet fixed: root placed so the mean ankle is at the wanted floor point
+    ankle_xy_target = np.outer(1.0 - travel, -1.2 * fwd[:2])  # from 1.2 m behind to 0
+    root = np.zeros((T, 3))
+    p0, _ = fk(skel, np.zeros((T, 3)), rots)
+    ank = p0[:, list(roles.foot)].mean(axis=1)
+    ankle_h = 0.08
+    root[:, :2] = ankle_xy_target - ank[:, :2]
+    root[:, 2] = ankle_h - ank[:, 2]
+    motion = Motion(skel, fps, root, rots, source="synthetic-sit")
+    # seat: top 10 cm below the hip joints in the full sit; box behind the knees
+    pos = motion.positions()
+    full = int(np.argmax(sit))
+    hips = pos[full, list(roles.hip)]
+    knee = pos[full, list(roles.knee)].mean(axis=0)
+    seat_top = float(hips[:, 2].mean() - 0.10)
+    pelvis = pos[full, roles.root]
+    front = float(np.dot(knee[:2], fwd[:2])) - 0.08
+    back = float(np.dot(pelvis[:2], fwd[:2])) - 0.25
+    depth = front - back
+    center_xy = ((front + back) / 2) * fwd[:2]
+    chair = (np.array([center_xy[0], center_xy[1], seat_top / 2]),
+             np.array([depth / 2, 0.25, seat_top / 2]), math.atan2(fwd[1], fwd[0]))
+    pair = make_pair({"chair": chair}, obj_tf={"chair": (math.radians(35), (0.3, -0.2), 1.0)})
+    return motion, pair, {"seat_top": seat_top, "full": full, "sit": sit}
+
+
+def test_sitting_pelvis_lands_on_moved_rotated_seat(skel) -> None:
+    clip, pair, info = sit_clip(skel)
+    roles = roles_for(clip.skeleton)
+    avatar, diags = Adapter(pair, clip.skeleton, roles).run(clip, return_diagnostics=True)
+    seated = info["sit"] > 0.999
+    assert seated.sum() > 30
+    user_clear = clip.root_pos[seated, 2] - info["seat_top"]
+    av_clear = avatar.root_pos[seated, 2] - info["seat_top"]  # seat height unchanged remotely
+    assert np.abs(av_clear - user_clear).max() < 0.03
+    chair = pair.remote.objects["chair"]
+    # the pelvis is above the remote seat footprint: its projection onto the top is inside
+    below = avatar.root_pos[seated].copy()
+    below[:, 2] = info["seat_top"] - 0.01
+    assert np.all(chair.signed_distance(below) < 0)
+    # and no frame-to-frame jump of any joint over 5 cm at 120 fps (approach/sit/departure)
+    pa = _positions(avatar)
+    jump = np.linalg.norm(np.diff(pa, axis=0), axis=2).max()
+    assert jump < 0.05
+    assert diags[int(info["full"])].closest_object == "chair"
+
+
+def _table_clip(skel, roles, frames: int = 40):
+    """Standing user whose right hand rests on a local table top (a still pose)."""
+    q = _pose(skel, roles, 0.0, 0.0, 0.9)
+    pos, _ = fk(skel, np.zeros(3), q)
+    lift = 0.08 - pos[list(roles.foot), 2].mean()
+    root = np.array([0.0, 0.0, lift])
+    pos, R = fk(skel, root, q)
+    return Motion(skel, 120.0, np.tile(root, (frames, 1)), np.tile(q, (frames, 1, 1)),
+                  source="synthetic-touch"), pos, R
+
+
+def _hand_tip(adapter: Adapter, m: Motion, side: int) -> np.ndarray:
+    pos, R = fk(m.skeleton, m.root_pos, m.rotations)
+    own, off = adapter._tip_owner[side], adapter._tip_off[side]
+    return pos[:, own] + np.einsum("fab,b->fa", R[:, own], off)
+
+
+def test_hand_on_table_top_follows_lower_rotated_table(skel) -> None:
+    roles = roles_for(skel)
+    clip, pos, R = _table_clip(skel, roles)
+    _, fwd = _lateral_flex(skel, roles)
+    rh = roles.hand[1]
+    probe = Adapter(make_pair({}), skel, roles)
+    tip = _hand_tip(probe, clip, 1)[0]
+    top = float(min(tip[2], pos[rh, 2]))  # the hand rests on the top
+    center = np.array([tip[0], tip[1], 0.0]) + 0.3 * np.r_[fwd[:2], 0]
+    center[2] = top / 2
+    table = (center, np.array([0.4, 0.4, top / 2]), 0.2)
+    new_top = top - 0.08
+    pair = make_pair({"table": table},
+                     obj_tf={"table": (math.radians(30), (0.0, 0.0), new_top / top)})
+    ad = Adapter(pair, skel, roles)
+    avatar, diags = ad.run(clip, return_diagnostics=True)
+    assert diags[-1].importance[2] > 0.5 and diags[-1].closest_object == "table"
+    pa = _positions(avatar)[-1]
+    user_clear = pos[rh, 2] - top
+    assert abs((pa[rh, 2] - new_top) - user_clear) < 0.02
+    # hand on the rotated table top: the mapped target, reached within 2 cm
+    assert np.linalg.norm(pa[rh] - diags[-1].targets_O[2]) < 0.02
+    tips = _hand_tip(ad, avatar, 1)[-1]
+    assert tips[2] > new_top - 0.01  # tip not inside the top (1 cm tolerance)
+
+
+# ---------------------------------------------------------------- ablations (Figs. 7, 8)
+def _reach_setup(skel, drop: float, push: float, floor_follows: bool = True):
+    roles = roles_for(skel)
+    clip, pos, _ = _table_clip(skel, roles, frames=60)
+    _, fwd = _lateral_flex(skel, roles)
+    rh = roles.hand[1]
+    top = float(pos[rh, 2] - 0.02)
+    # a table top slab (no legs), so the feet are far from it and only the hand interacts
+    center = np.r_[pos[rh, :2] + 0.25 * fwd[:2], top - 0.02]
+    table = (center, np.array([0.35, 0.35, 0.02]), 0.0)
+    tf = {"table": (0.0, tuple(push * fwd[:2]), (top - drop) / top)}
+    pair = make_pair({"table": table}, obj_tf=tf, floor_follows=floor_follows)
+    # the root must not simply follow F_O of the table: only reachability may move it
+    cfg = AdapterConfig(delta_overrides={"table": (1e-3, 0.3)})
+    return skel, roles, clip, pair, cfg, rh
+
+
+def test_without_Er_root_does_not_lower_for_low_target(skel) -> None:
+    skel, roles, clip, pair, cfg, rh = _reach_setup(skel, drop=0.35, push=0.0)
+    on, d_on = Adapter(pair, skel, roles, cfg).run(clip, return_diagnostics=True)
+    off, d_off = Adapter(pair, skel, roles, cfg.replace(use_Er=False)).run(
+        clip, return_diagnostics=True)
+    assert on.root_pos[-1, 2] < clip.root_pos[-1, 2] - 0.05  # crouches to reach
+    assert abs(off.root_pos[-1, 2] - clip.root_pos[-1, 2]) < 1e-3  # stays at user height
+    # with E_r the root stage does the work; without it the spine must bend further
+    assert d_on[-1].energy["root"][0] > d_on[-1].energy["root"][1]
+    assert d_off[-1].energy["spine"][0] > d_on[-1].energy["spine"][0]
+
+
+def test_without_ES_hand_misses_far_target(skel) -> None:
+    skel, roles, clip, pair, cfg, rh = _reach_setup(skel, drop=0.0, push=0.4,
+                                                    floor_follows=False)
+    on, d_on = Adapter(pair, skel, roles, cfg).run(clip, return_diagnostics=True)
+    off, d_off = Adapter(pair, skel, roles, cfg.replace(use_ES=False)).run(
+        clip, return_diagnostics=True)
+    miss_on = np.linalg.norm(_positions(on)[-1, rh] - d_on[-1].targets_O[2])
+    miss_off = np.linalg.norm(_positions(off)[-1, rh] - d_off[-1].targets_O[2])
+    assert miss_on < 0.03 and miss_off > 0.08
+
+
+# ---------------------------------------------------------------- streaming faults
+def test_faults_are_held_flagged_and_recovered(walk: Motion) -> None:
+    pair = make_pair({}, room_scale=1.1)
+    ad = Adapter(pair, walk.skeleton, roles_for(walk.skeleton))
+    clean = Adapter(pair, walk.skeleton, roles_for(walk.skeleton)).run(walk.slice(0, 40))
+    outs = []
+    for i, f in enumerate(walk.slice(0, 40).frames()):
+        if i == 10:
+            f = None
+        elif i == 11:
+            f = Frame(f.root_pos * np.nan, f.rotations)
+        elif i == 12:
+            f = Frame(f.root_pos + [5.0, 0, 0], f.rotations)  # one-frame teleport glitch
+        outs.append(ad.step(f, dt=1 / walk.fps))
+    assert "missing" in outs[10].flags and "nan_input" in outs[11].flags
+    assert "teleport" in outs[12].flags and all("held" in outs[i].flags for i in (10, 11, 12))
+    np.testing.assert_array_equal(outs[12].root_pos, outs[9].root_pos)
+    assert outs[13].flags == () and np.all(np.isfinite(outs[13].rotations))
+    # recovered: a few frames later the avatar is back on the clean run (blend has decayed)
+    assert np.linalg.norm(outs[30].root_pos - clean.root_pos[30]) < 1e-3
+
+
+def test_persistent_relocation_is_accepted(walk: Motion) -> None:
+    pair = make_pair({})
+    ad = Adapter(pair, walk.skeleton, roles_for(walk.skeleton))
+    outs = [ad.step(Frame(f.root_pos + ([3.0, 0, 0] if i >= 5 else 0.0), f.rotations))
+            for i, f in enumerate(walk.slice(0, 15).frames())]
+    held = [("teleport" in o.flags) for o in outs]
+    assert held[5] and held[6] and not any(held[8:])
+    assert outs[-1].root_pos[0] == pytest.approx(walk.root_pos[14, 0] + 3.0, abs=1e-6)
+
+
+def test_first_frame_bad_gives_rest_pose_not_crash(walk: Motion) -> None:
+    ad = Adapter(make_pair({}), walk.skeleton, roles_for(walk.skeleton))
+    out = ad.step(None)
+    assert "no_good_frame" in out.flags and np.all(np.isfinite(out.rotations))
+    out = ad.step(walk.frame(0))
+    assert out.flags == ()
+
+
+def test_blend_is_frame_rate_independent(walk: Motion) -> None:
+    """Same clip at 120 and 30 fps in a scaled room: the avatar agrees at shared frames."""
+    pair = make_pair({"box": ((1.5, 0.5, 0.35), (0.3, 0.3, 0.35), 0.0)}, room_scale=1.2)
+    roles = roles_for(walk.skeleton)
+    a120 = Adapter(pair, walk.skeleton, roles).run(walk)
+    a30 = Adapter(pair, walk.skeleton, roles).run(walk.slice(0, None, 4))
+    d = np.linalg.norm(_positions(a120)[::4] - _positions(a30), axis=2)
+    assert np.percentile(d[10:], 95) < 0.02
