@@ -293,6 +293,15 @@ class SceneObject:
             out[sel] = self.geoms[g].closest_point(P[sel])
         return out
 
+    def normal(self, P: npt.ArrayLike, h: float = 1e-6) -> np.ndarray:
+        """Unit outward normals (M, 3): the gradient of the signed distance at world points,
+        by central differences (one batched query of 6 M points)."""
+        P = _as_points(P)
+        E = np.concatenate([np.eye(3), -np.eye(3)]) * h
+        d = self.signed_distance((P[:, None, :] + E[None]).reshape(-1, 3)).reshape(-1, 6)
+        g = d[:, :3] - d[:, 3:]
+        return g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-300)
+
     @cached_property
     def aabb(self) -> np.ndarray:
         """(2, 3) world axis-aligned bounds of all geoms."""

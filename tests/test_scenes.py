@@ -11,7 +11,7 @@ from scipy.interpolate import RBFInterpolator
 from scipy.spatial.transform import Rotation
 
 from mjcf_scenes.errors import SceneError
-from mjcf_scenes.loader import load_pair, load_scene, pair_dir, shipped_pairs
+from mjcf_scenes.loader import load_pair, load_scene, pair_dir, points_in_polygon, shipped_pairs
 from mjcf_scenes.scene import Geom, SceneObject
 
 I3 = np.eye(3)
@@ -115,6 +115,17 @@ def test_object_is_min_over_geoms_and_fast() -> None:
     assert t < 200e-6, f"{t * 1e6:.1f} us for 6 points on 3 geoms (target < 20 us)"
 
 
+def test_normals_of_box_and_sphere() -> None:
+    R = Rotation.from_euler("z", 30, degrees=True).as_matrix()
+    box = SceneObject("box_1", np.zeros(3), R, (_geom("box", (0.3, 0.2, 0.1), (0, 0, 0), R),))
+    n = box.normal(np.array([R[:, 0] * 0.5, R[:, 2] * 0.05, -R[:, 1] * 0.15]))
+    np.testing.assert_allclose(n, [R[:, 0], R[:, 2], -R[:, 1]], atol=1e-6)
+    ball = SceneObject("ball", np.zeros(3), I3, (_geom("sphere", (0.2, 0, 0), (1, 1, 1)),))
+    P = RNG.uniform(0, 2, (20, 3))
+    u = (P - 1) / np.linalg.norm(P - 1, axis=1, keepdims=True)
+    np.testing.assert_allclose(ball.normal(P), u, atol=1e-6)
+
+
 def test_footprint_and_aabb_of_rotated_box() -> None:
     R = Rotation.from_euler("z", 45, degrees=True).as_matrix()
     obj = SceneObject("box_1", np.array([1.0, 1.0, 0.0]), R,
@@ -151,6 +162,21 @@ def test_shipped_pair_loads_with_enough_control_points(name: str) -> None:
     for key in (*pair.object_names, "floor"):
         S, T = pair.control_point_pairs(key)
         assert S.shape == T.shape and len(S) >= 4
+
+
+@pytest.mark.parametrize("name", ["office", "lounge", "corridor"])
+def test_shipped_furniture_inside_rooms_and_apart(name: str) -> None:
+    pair = load_pair(name)
+    for scene in (pair.local, pair.remote):
+        objs = list(scene.objects.values())
+        for o in objs:
+            assert points_in_polygon(o.footprint(), scene.room).all(), (scene.path, o.name)
+        # no two pieces touch: >= 0.3 m between footprints (convex: attained at a vertex)
+        for a in objs:
+            for b in objs:
+                if a is not b:
+                    P = np.c_[b.footprint(), np.full(len(b.footprint()), 0.01)]
+                    assert a.signed_distance(P).min() > 0.3, (scene.path, a.name, b.name)
 
 
 def test_office_layout() -> None:
