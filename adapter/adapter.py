@@ -32,16 +32,16 @@ import numpy as np
 from .config import AdapterConfig
 from .errors import AdapterError
 from .importance import importance
-from .kinematics import KinematicModel, fk_into, mats_to_quats, quats_to_mats
+from .kinematics import KinematicModel, blend_corrections, fk_into, quats_to_mats
 from .refine import lift_rotation, tip_depths
 from .skeleton import Frame, Motion, Skeleton
 from .solver import solve_stage
 from .targets import (
+    SceneDistances,
     clearance_targets,
     closest_object,
     floor_targets,
     forward_axis_local,
-    signed_distances,
     user_heading,
 )
 
@@ -98,8 +98,10 @@ class Adapter:
             mapping = SpaceMapping.from_pair(pair, method=cfg.method)
         self.mapping = mapping
         self.object_names: tuple[str, ...] = tuple(pair.object_names)
-        self._local_objs = [pair.local.objects[n] for n in self.object_names]
-        self._remote_objs = [pair.remote.objects[n] for n in self.object_names]
+        self._local_sd = SceneDistances(pair.local, self.object_names)
+        self._remote_sd = SceneDistances(pair.remote, self.object_names)
+        self._local_objs = self._local_sd.objects
+        self._remote_objs = self._remote_sd.objects
         self._remote_tops = np.array([o.top_z for o in self._remote_objs], dtype=float)
         self._local_tops = np.array([o.top_z for o in self._local_objs], dtype=float)
         self._local_floor = float(getattr(pair.local, "floor_z", 0.0))
@@ -138,8 +140,6 @@ class Adapter:
         self._Rl_b = np.empty((J, 3, 3))
         self._pos = np.empty((J, 3))
         self._Rw = np.empty((J, 3, 3))
-        self._corr = np.empty((J, 3, 3))
-        self._q = np.empty((J, 4))
         self._info = np.zeros(3)
         self._empty_i = np.zeros(0, dtype=np.int64)
         self._empty_v = np.zeros(0)
@@ -270,7 +270,7 @@ class Adapter:
         c_name: str | None = None
         d_key = np.full(5, np.inf)
         if self._local_objs:
-            sd = signed_distances(self._local_objs, self._pos_user[self.body])
+            sd = self._local_sd(self._pos_user[self.body])
             c = closest_object(sd)
             c_name = self.object_names[c]
             d_key = sd[:5, c]
@@ -387,23 +387,12 @@ class Adapter:
         # --- 8 temporal blending of the corrections relative to M_init (per second)
         alpha = cfg.blend_weight(dt) if self._has_prev else 0.0
         u = root1 - root_init
-        corr, q = self._corr, self._q
-        np.matmul(np.transpose(Rl_init, (0, 2, 1)), self._Rl, out=corr)
-        mats_to_quats(corr, q)
         if alpha > 0:
-            prev = self._prev_corr_q
-            sign = np.where(np.sum(q * prev, axis=1) < 0, -1.0, 1.0)
-            q *= ((1.0 - alpha) * sign)[:, None]
-            q += alpha * prev
-            q /= np.linalg.norm(q, axis=1, keepdims=True)
             u = alpha * self._prev_u + (1.0 - alpha) * u
-            quats_to_mats(q, corr)
-            np.matmul(Rl_init, corr, out=self._Rl)
-        self._prev_corr_q[:] = q
+        out_q = np.empty((km.n_joints, 4))
+        blend_corrections(Rl_init, self._Rl, self._prev_corr_q, alpha, out_q)
         self._prev_u[:] = u
         self._has_prev = True
-        out_q = np.empty((km.n_joints, 4))
-        mats_to_quats(self._Rl, out_q)
         out_root = root_init + u
         t6 = time.perf_counter()
         times["blend"] = 1e3 * (t6 - t5)
@@ -417,13 +406,15 @@ class Adapter:
         pos, Rw = self._pos, self._Rw
         own, off = self._tip_owner, self._tip_off
         tips = pos[own] + np.einsum("kab,kb->ka", Rw[own], off)
-        depth = tip_depths(tips, self._remote_objs, self._remote_tops, self._remote_floor)
+        depth = tip_depths(tips, self._remote_objs, self._remote_tops, self._remote_floor,
+                           self._remote_sd.aabbs)
         if not np.any(depth > cfg.refine_eps):
             return
         if cfg.refine_mode == "excess":
             pu, Ru = self._pos_user, self._Rw_user
             tips_u = pu[own] + np.einsum("kab,kb->ka", Ru[own], off)
-            du = tip_depths(tips_u, self._local_objs, self._local_tops, self._local_floor)
+            du = tip_depths(tips_u, self._local_objs, self._local_tops, self._local_floor,
+                            self._local_sd.aabbs)
             depth = depth - np.maximum(du, 0.0)
         changed = False
         for k, e in enumerate(self.effectors):

@@ -196,3 +196,50 @@ class KinematicModel:
             total += float(np.linalg.norm(self.offsets[j]))
             j = int(self.parents[j])
         return total
+
+
+@njit(cache=True)
+def blend_corrections(Rl_init: np.ndarray, Rl: np.ndarray, prev_q: np.ndarray, alpha: float,
+                      out_q: np.ndarray) -> None:
+    """Sec. 8 temporal blend of the per-joint corrections C_j = Rl_init_j^T Rl_j (in place).
+
+    C_j <- nlerp(C_j, prev_j; weight alpha on prev) with the sign of prev, so identical rooms
+    (C = I) stay exact; Rl becomes Rl_init @ C, prev_q the blended corrections, and out_q the
+    resulting local quaternions (w >= 0).
+    """
+    C = np.empty((3, 3))
+    c = np.empty(4)
+    for j in range(Rl.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                C[a, b] = (Rl_init[j, 0, a] * Rl[j, 0, b] + Rl_init[j, 1, a] * Rl[j, 1, b]
+                           + Rl_init[j, 2, a] * Rl[j, 2, b])
+        mat_to_quat_into(C, c)
+        if alpha > 0:
+            dot = (c[0] * prev_q[j, 0] + c[1] * prev_q[j, 1] + c[2] * prev_q[j, 2]
+                   + c[3] * prev_q[j, 3])
+            s = (1.0 - alpha) * (-1.0 if dot < 0 else 1.0)
+            n = 0.0
+            for a in range(4):
+                c[a] = s * c[a] + alpha * prev_q[j, a]
+                n += c[a] * c[a]
+            n = np.sqrt(n)
+            for a in range(4):
+                c[a] /= n
+            w, x, y, z = c[0], c[1], c[2], c[3]
+            C[0, 0] = 1 - 2 * (y * y + z * z)
+            C[0, 1] = 2 * (x * y - z * w)
+            C[0, 2] = 2 * (x * z + y * w)
+            C[1, 0] = 2 * (x * y + z * w)
+            C[1, 1] = 1 - 2 * (x * x + z * z)
+            C[1, 2] = 2 * (y * z - x * w)
+            C[2, 0] = 2 * (x * z - y * w)
+            C[2, 1] = 2 * (y * z + x * w)
+            C[2, 2] = 1 - 2 * (x * x + y * y)
+            for a in range(3):
+                for b in range(3):
+                    Rl[j, a, b] = (Rl_init[j, a, 0] * C[0, b] + Rl_init[j, a, 1] * C[1, b]
+                                   + Rl_init[j, a, 2] * C[2, b])
+        for a in range(4):
+            prev_q[j, a] = c[a]
+        mat_to_quat_into(Rl[j], out_q[j])

@@ -15,15 +15,27 @@ import numpy as np
 from .targets import signed_distances
 
 
-def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: float = 0.0
-               ) -> np.ndarray:
-    """Penetration depth (M,) of tips (M, 3), m: max of floor depth and depth below any top."""
+def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: float = 0.0,
+               aabbs: np.ndarray | None = None) -> np.ndarray:
+    """Penetration depth (M,) of tips (M, 3), m: max of floor depth and depth below any top.
+
+    ``aabbs`` (n, 2, 3) object bounds, if given, skip the signed distance of objects whose box
+    holds no tip (a tip inside an object is inside its bounds): most frames need none.
+    """
     depth = floor_z - tips[:, 2]
-    if objects:
-        sd = signed_distances(objects, tips)
-        below_top = tops[None, :] - tips[:, 2:3]
-        depth = np.maximum(depth, np.max(np.where(sd < 0, below_top, -np.inf), axis=1))
-    return depth
+    if not objects:
+        return depth
+    if aabbs is None:
+        live = list(range(len(objects)))
+    else:
+        t = tips[:, None, :]
+        inside = np.all((t >= aabbs[None, :, 0]) & (t <= aabbs[None, :, 1]), axis=2)
+        live = [int(k) for k in np.nonzero(inside.any(axis=0))[0]]
+        if not live:
+            return depth
+    sd = signed_distances([objects[k] for k in live], tips)
+    below_top = tops[live][None, :] - tips[:, 2:3]
+    return np.maximum(depth, np.max(np.where(sd < 0, below_top, -np.inf), axis=1))
 
 
 def lift_rotation(a: np.ndarray, depth: float) -> np.ndarray:

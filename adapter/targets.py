@@ -81,6 +81,28 @@ def signed_distances(objects: list[Any], P: np.ndarray) -> np.ndarray:
     return out
 
 
+class SceneDistances:
+    """Signed distances (M, n) of points to a scene's objects ``names``, in that order.
+
+    Uses the scene's one-call ``signed_distance`` (all objects at once) when its object order is
+    ``names``, else one call per object. ``aabbs`` (n, 2, 3) are the objects' world bounds.
+    """
+
+    def __init__(self, scene: Any, names: tuple[str, ...]) -> None:
+        self.objects = [scene.objects[n] for n in names]
+        self._whole = (tuple(getattr(scene, "object_names", ())) == tuple(names)
+                       and hasattr(scene, "signed_distance") and len(names) > 0)
+        self._scene = scene
+        unbounded = np.array([[-np.inf] * 3, [np.inf] * 3])
+        self.aabbs = np.array([np.asarray(getattr(o, "aabb", unbounded), float)
+                               for o in self.objects]).reshape(-1, 2, 3)
+
+    def __call__(self, P: np.ndarray) -> np.ndarray:
+        if self._whole:
+            return np.asarray(self._scene.signed_distance(P), dtype=float)
+        return signed_distances(self.objects, P)
+
+
 def closest_object(sd: np.ndarray) -> int:
     """Index of the object closest to the body: smallest signed distance over all body points."""
     return int(np.argmin(np.min(sd, axis=0)))

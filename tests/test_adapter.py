@@ -387,3 +387,16 @@ def test_blend_is_frame_rate_independent(walk: Motion) -> None:
     a30 = Adapter(pair, walk.skeleton, roles).run(walk.slice(0, None, 4))
     d = np.linalg.norm(_positions(a120)[::4] - _positions(a30), axis=2)
     assert np.percentile(d[10:], 95) < 0.02
+
+
+# ---------------------------------------------------------------- performance harness
+def test_run_perf_reports_latency_and_lower_bound(walk: Motion) -> None:
+    from bench.perf_adapter import run_perf
+
+    pair = make_pair({"box": ((1.5, 0.5, 0.35), (0.3, 0.3, 0.35), 0.0)}, room_scale=1.1)
+    res = run_perf(walk.slice(0, 60), pair, warmup=5, verbose=False)
+    assert res["frames"] == 60 and res["objects"] == 1
+    assert 0 < res["lower_bound_ms_median"] < res["adapter_ms_median"] <= res["adapter_ms_p99"]
+    assert set(res["stage_ms_median"]) >= {"targets", "root", "spine", "limbs", "refine", "blend"}
+    # generous bound (shared CI machines); the 1 ms target is measured by bench.perf_adapter
+    assert res["adapter_ms_median"] < 5.0
