@@ -160,6 +160,31 @@ def _rect(lx: float, ly: float, x0: float = 0.0, y0: float = 0.0) -> list[tuple[
     return [(x0, y0), (x0 + lx, y0), (x0 + lx, y0 + ly), (x0, y0 + ly)]
 
 
+WALL_FRACTIONS = (1 / 3, 2 / 3)
+
+
+def _wall_points(poly: list[tuple[float, float]],
+                 fractions: tuple[float, ...] = WALL_FRACTIONS) -> list[tuple[float, float]]:
+    """Points at ``fractions`` along every wall of a polygon (corner k to corner k + 1).
+
+    Beyond the paper's room corners: pinning the walls keeps the floor TPS from bulging the
+    mapped room through the remote walls between corners (5.7 % -> 0.8 % of the office)."""
+    out = []
+    for k, a in enumerate(poly):
+        b = poly[(k + 1) % len(poly)]
+        out += [(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])) for t in fractions]
+    return out
+
+
+def _floor_cps(room: list[tuple[float, float]], objects: list[Placed],
+               walls: list[tuple[float, float]] | None = None) -> list[tuple[float, float]]:
+    """Floor control points: room corners, wall points, then each object's footprint corners."""
+    cps = [*room, *(_wall_points(room) if walls is None else walls)]
+    for o in objects:
+        cps += [tuple(p) for p in o.footprint_world()]
+    return cps
+
+
 def office() -> tuple[str, str]:
     """Office: 5 x 4 m room, table and two chairs; remote 20 % smaller, chair_2 turned 45 deg,
     table moved. Chairs face +y (into the room), leaving a lane along y = 2 from x = 0."""
@@ -169,8 +194,9 @@ def office() -> tuple[str, str]:
     remote = [Placed("table", table(), 3.3 * s - 0.35, 3.1 * s - 0.05),
               Placed("chair_1", chair(), 1.3 * s, 0.9 * s, 90),
               Placed("chair_2", chair(), 3.9 * s - 0.05, 0.9 * s + 0.05, 135)]
-    return (scene_xml("office_local", _rect(5.0, 4.0), local),
-            scene_xml("office_remote", _rect(5.0 * s, 4.0 * s), remote))
+    room_l, room_r = _rect(5.0, 4.0), _rect(5.0 * s, 4.0 * s)
+    return (scene_xml("office_local", room_l, local, _floor_cps(room_l, local)),
+            scene_xml("office_remote", room_r, remote, _floor_cps(room_r, remote)))
 
 
 def lounge() -> tuple[str, str]:
@@ -185,13 +211,13 @@ def lounge() -> tuple[str, str]:
     room_l = _rect(5.0, 4.5)
     room_r = [(0.0, 0.0), (6.5, 0.0), (6.5, 4.0), (5.0, 5.5), (0.0, 5.5)]
     # the local corner (5, 4.5) goes to the first end of the remote room's cut (6.5, 4) and a
-    # point (4, 4.5) of the local back wall to its other end (5, 5.5)
-    fl = [*room_l, (4.0, 4.5)]
-    fr = [(0.0, 0.0), (6.5, 0.0), (6.5, 4.0), (0.0, 5.5), (5.0, 5.5)]
-    for o in local:
-        fl += [tuple(p) for p in o.footprint_world()]
-    for o in remote:
-        fr += [tuple(p) for p in o.footprint_world()]
+    # point (4, 4.5) of the local back wall to its other end (5, 5.5); walls are pinned at
+    # thirds of these corresponding polygons
+    walls_l = _wall_points([*room_l[:3], (4.0, 4.5), room_l[3]])
+    walls_r = _wall_points(room_r)
+    fl = _floor_cps(room_l, local, [(4.0, 4.5), *walls_l])
+    corners_r = [(0.0, 0.0), (6.5, 0.0), (6.5, 4.0), (0.0, 5.5)]
+    fr = _floor_cps(corners_r, remote, [(5.0, 5.5), *walls_r])
     return (scene_xml("lounge_local", room_l, local, fl),
             scene_xml("lounge_remote", room_r, remote, fr))
 
@@ -206,17 +232,16 @@ def corridor() -> tuple[str, str]:
     the axis. The remote corridor is narrower (2.8 m); one cabinet stands against the wall and
     the other on the axis, so the gap (0.45 m) is 0.57 m off the axis: a floor TPS follows it,
     a least-squares affine map cannot and runs the straight path into cabinet_b (paper Fig. 13).
-    Floor control points: walls at x = 0, 2, 6, 8 (corners and two wall points per side) and the
-    cabinets' footprint corners."""
+    Floor control points: walls at x = 0, 2, 6, 8 (corners and two wall points per side), the
+    middles of the corridor's ends and the cabinets' footprint corners."""
     rooms, scenes = [], []
     for side, spec in (("local", CORRIDOR_LOCAL), ("remote", CORRIDOR_REMOTE)):
         w = spec["width"]
         objs = [Placed("cabinet_a", cabinet(), *spec["a"]),
                 Placed("cabinet_b", cabinet(), *spec["b"])]
-        cps = [(x, y) for x in CORRIDOR_WALL_X for y in (-w / 2, w / 2)]
-        for o in objs:
-            cps += [tuple(p) for p in o.footprint_world()]
+        walls = [(x, y) for x in CORRIDOR_WALL_X for y in (-w / 2, w / 2)]
         rooms.append(_rect(8.0, w, 0.0, -w / 2))
+        cps = _floor_cps([], objs, [*walls, (0.0, 0.0), (8.0, 0.0)])
         scenes.append(scene_xml(f"corridor_{side}", rooms[-1], objs, cps))
     return scenes[0], scenes[1]
 

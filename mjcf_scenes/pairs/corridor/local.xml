@@ -16,14 +16,16 @@
     <site name="cp.floor.5" pos="6 1.8 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.6" pos="8 -1.8 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.7" pos="8 1.8 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.8" pos="3.7 0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.9" pos="4.3 0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.10" pos="4.3 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.11" pos="3.7 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.12" pos="3.7 -1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.13" pos="4.3 -1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.14" pos="4.3 -0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.15" pos="3.7 -0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.8" pos="0 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.9" pos="8 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.10" pos="3.7 0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.11" pos="4.3 0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.12" pos="4.3 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.13" pos="3.7 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.14" pos="3.7 -1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.15" pos="4.3 -1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.16" pos="4.3 -0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.17" pos="3.7 -0.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <body name="cabinet_a" pos="4 0.9 0" euler="0 0 0">
       <geom name="cabinet_a.top" type="box" pos="0 0 0.5" size="0.3 0.3 0.5" rgba="0.5 0.5 0.5 1"/>
       <site name="cp.cabinet_a.0" pos="-0.3 -0.3 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>

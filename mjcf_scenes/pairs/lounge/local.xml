@@ -13,18 +13,28 @@
     <site name="cp.floor.2" pos="5 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.3" pos="0 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.4" pos="4 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.5" pos="0.76 4.01 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.6" pos="0.76 3.19 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.7" pos="1.64 3.19 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.8" pos="1.64 4.01 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.9" pos="0.7 2.1 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.10" pos="1.7 2.1 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.11" pos="1.7 2.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.12" pos="0.7 2.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.13" pos="3.4 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.14" pos="3.8 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.15" pos="3.8 1.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.16" pos="3.4 1.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.5" pos="1.66667 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.6" pos="3.33333 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.7" pos="5 1.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.8" pos="5 3 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.9" pos="4.66667 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.10" pos="4.33333 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.11" pos="2.66667 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.12" pos="1.33333 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.13" pos="0 3 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.14" pos="0 1.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.15" pos="0.76 4.01 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.16" pos="0.76 3.19 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.17" pos="1.64 3.19 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.18" pos="1.64 4.01 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.19" pos="0.7 2.1 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.20" pos="1.7 2.1 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.21" pos="1.7 2.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.22" pos="0.7 2.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.23" pos="3.4 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.24" pos="3.8 1.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.25" pos="3.8 1.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.26" pos="3.4 1.6 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <body name="armchair" pos="1.2 3.55 0" euler="0 0 -90">
       <geom name="armchair.g0" type="box" pos="0 0 0.16" size="0.3 0.3 0.16" rgba="0.25 0.35 0.55 1"/>
       <geom name="armchair.seat" type="box" pos="0 0 0.38" size="0.3 0.3 0.06" rgba="0.25 0.35 0.55 1"/>

@@ -14,18 +14,28 @@
     <site name="cp.floor.2" pos="6.5 4 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.3" pos="0 5.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.4" pos="5 5.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.5" pos="1.02921 4.88177 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.6" pos="1.30966 4.11122 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.7" pos="2.13659 4.4122 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.8" pos="1.85614 5.18275 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.9" pos="1.35101 2.96697 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.10" pos="2.33582 3.14062 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.11" pos="2.24899 3.63303 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.12" pos="1.26418 3.45938 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.13" pos="4.62679 1.62679 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.14" pos="4.97321 1.82679 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.15" pos="4.77321 2.17321 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.16" pos="4.42679 1.97321 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.5" pos="2.16667 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.6" pos="4.33333 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.7" pos="6.5 1.33333 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.8" pos="6.5 2.66667 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.9" pos="6 4.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.10" pos="5.5 5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.11" pos="3.33333 5.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.12" pos="1.66667 5.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.13" pos="0 3.66667 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.14" pos="0 1.83333 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.15" pos="1.02921 4.88177 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.16" pos="1.30966 4.11122 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.17" pos="2.13659 4.4122 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.18" pos="1.85614 5.18275 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.19" pos="1.35101 2.96697 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.20" pos="2.33582 3.14062 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.21" pos="2.24899 3.63303 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.22" pos="1.26418 3.45938 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.23" pos="4.62679 1.62679 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.24" pos="4.97321 1.82679 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.25" pos="4.77321 2.17321 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.26" pos="4.42679 1.97321 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <body name="armchair" pos="1.6 4.6 0" euler="0 0 -70">
       <geom name="armchair.g0" type="box" pos="0 0 0.17" size="0.3 0.3 0.17" rgba="0.25 0.35 0.55 1"/>
       <geom name="armchair.seat" type="box" pos="0 0 0.4" size="0.3 0.3 0.06" rgba="0.25 0.35 0.55 1"/>

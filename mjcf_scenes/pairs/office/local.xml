@@ -12,18 +12,26 @@
     <site name="cp.floor.1" pos="5 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.2" pos="5 4 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.3" pos="0 4 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.4" pos="2.6 2.7 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.5" pos="4 2.7 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.6" pos="4 3.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.7" pos="2.6 3.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.8" pos="1.52 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.9" pos="1.52 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.10" pos="1.08 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.11" pos="1.08 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.12" pos="4.12 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.13" pos="4.12 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.14" pos="3.68 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.15" pos="3.68 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.4" pos="1.66667 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.5" pos="3.33333 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.6" pos="5 1.33333 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.7" pos="5 2.66667 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.8" pos="3.33333 4 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.9" pos="1.66667 4 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.10" pos="0 2.66667 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.11" pos="0 1.33333 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.12" pos="2.6 2.7 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.13" pos="4 2.7 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.14" pos="4 3.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.15" pos="2.6 3.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.16" pos="1.52 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.17" pos="1.52 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.18" pos="1.08 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.19" pos="1.08 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.20" pos="4.12 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.21" pos="4.12 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.22" pos="3.68 1.12 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.23" pos="3.68 0.68 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <body name="table" pos="3.3 3.1 0" euler="0 0 0">
       <geom name="table.top" type="box" pos="0 0 0.72" size="0.7 0.4 0.02" rgba="0.55 0.38 0.24 1"/>
       <geom name="table.g1" type="box" pos="-0.64 -0.34 0.35" size="0.03 0.03 0.35" rgba="0.55 0.38 0.24 1"/>

@@ -12,18 +12,26 @@
     <site name="cp.floor.1" pos="4 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.2" pos="4 3.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <site name="cp.floor.3" pos="0 3.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.4" pos="1.59 2.03 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.5" pos="2.99 2.03 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.6" pos="2.99 2.83 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.7" pos="1.59 2.83 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.8" pos="1.26 0.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.9" pos="1.26 0.94 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.10" pos="0.82 0.94 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.11" pos="0.82 0.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.12" pos="3.38113 0.77 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.13" pos="3.07 1.08113 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.14" pos="2.75887 0.77 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
-    <site name="cp.floor.15" pos="3.07 0.458873 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.4" pos="1.33333 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.5" pos="2.66667 0 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.6" pos="4 1.06667 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.7" pos="4 2.13333 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.8" pos="2.66667 3.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.9" pos="1.33333 3.2 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.10" pos="0 2.13333 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.11" pos="0 1.06667 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.12" pos="1.59 2.03 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.13" pos="2.99 2.03 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.14" pos="2.99 2.83 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.15" pos="1.59 2.83 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.16" pos="1.26 0.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.17" pos="1.26 0.94 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.18" pos="0.82 0.94 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.19" pos="0.82 0.5 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.20" pos="3.38113 0.77 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.21" pos="3.07 1.08113 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.22" pos="2.75887 0.77 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
+    <site name="cp.floor.23" pos="3.07 0.458873 0" size="0.02" rgba="1 0.2 0.2 1" group="4"/>
     <body name="table" pos="2.29 2.43 0" euler="0 0 0">
       <geom name="table.top" type="box" pos="0 0 0.72" size="0.7 0.4 0.02" rgba="0.55 0.38 0.24 1"/>
       <geom name="table.g1" type="box" pos="-0.64 -0.34 0.35" size="0.03 0.03 0.35" rgba="0.55 0.38 0.24 1"/>
