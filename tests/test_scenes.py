@@ -227,6 +227,27 @@ def test_floor_tps_has_no_foldover(name: str) -> None:
     assert np.linalg.det(J).min() > 0.02
 
 
+@pytest.mark.parametrize(("name", "max_outside"), [("office", 0.02), ("lounge", 0.02)])
+def test_floor_tps_keeps_the_room_inside_the_remote_walls(name: str, max_outside: float) -> None:
+    pair = load_pair(name)
+    f, _, _ = _floor_tps(pair)
+    lo, hi = pair.local.room.min(axis=0), pair.local.room.max(axis=0)
+    g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 61), np.linspace(lo[1], hi[1], 61)),
+                 axis=-1).reshape(-1, 2)
+    g = g[points_in_polygon(g, pair.local.room)]
+    outside = ~points_in_polygon(f(g), pair.remote.room, tol=0.01)
+    assert outside.mean() < max_outside
+
+
+def test_shipped_files_match_the_generator() -> None:
+    from mjcf_scenes import make_pairs
+
+    for name in ("office", "lounge", "corridor"):
+        local, remote = getattr(make_pairs, name)()
+        assert (pair_dir(name) / "local.xml").read_text() == local
+        assert (pair_dir(name) / "remote.xml").read_text() == remote
+
+
 def test_corridor_tps_clears_and_affine_collides() -> None:
     """Paper Fig. 13: the straight walk through the gap, mapped by the floor TPS, keeps a body
     radius clear of the remote cabinets; a least-squares affine map runs it into one."""
@@ -241,7 +262,7 @@ def test_corridor_tps_clears_and_affine_collides() -> None:
     d_tps = pair.remote.signed_distance(np.c_[tps, np.full(801, 0.5)]).min()
     d_aff = pair.remote.signed_distance(np.c_[aff, np.full(801, 0.5)]).min()
     assert d_tps > 0.15, d_tps
-    assert d_aff < -0.03, d_aff
+    assert d_aff < -0.05, d_aff
 
 
 # --- malformed scenes ----------------------------------------------------------------------
