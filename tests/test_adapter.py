@@ -400,3 +400,62 @@ def test_run_perf_reports_latency_and_lower_bound(walk: Motion) -> None:
     assert set(res["stage_ms_median"]) >= {"targets", "root", "spine", "limbs", "refine", "blend"}
     # generous bound (shared CI machines); the 1 ms target is measured by bench.perf_adapter
     assert res["adapter_ms_median"] < 5.0
+
+
+# ---------------------------------------------------------------- beyond the paper
+def test_contact_clearance_keeps_seat_clearance_when_seat_is_raised(skel) -> None:
+    """NOTES.md Sec. 4: a 25 % higher seat stretches the space above it; keep the clearance."""
+    clip, pair, info = sit_clip(skel)
+    ch = pair.local.objects["chair"]
+    yaw = math.atan2(ch.rot[1, 0], ch.rot[0, 0])
+    k = 1.25
+    raised = make_pair({"chair": (ch.pos, ch.geoms[0].size, yaw)},
+                       obj_tf={"chair": (0.0, (0.0, 0.0), k)})
+    roles = roles_for(skel)
+    seated = info["sit"] > 0.999
+    user = clip.root_pos[seated, 2] - info["seat_top"]
+    keep = Adapter(raised, skel, roles).run(clip).root_pos[seated, 2] - k * info["seat_top"]
+    plain = Adapter(raised, skel, roles, AdapterConfig(contact_clearance=False)).run(
+        clip).root_pos[seated, 2] - k * info["seat_top"]
+    assert np.abs(keep - user).max() < 0.008
+    assert plain.mean() - user.mean() > 0.01  # the paper's F_O alone floats the pelvis
+
+
+def test_absolute_refinement_lifts_tips_out_of_the_floor(walk: Motion) -> None:
+    """CMU toes dip up to ~3 cm below z = 0; the paper's rule (Sec. 8) rotates them out."""
+    roles = roles_for(walk.skeleton)
+    pair = make_pair({})
+    ad = Adapter(pair, walk.skeleton, roles, AdapterConfig(refine_mode="absolute"))
+    avatar = ad.run(walk)
+    tu = np.stack([_hand_tip(ad, walk, k)[:, 2] for k in (2, 3)])
+    ta = np.stack([_hand_tip(ad, avatar, k)[:, 2] for k in (2, 3)])
+    assert tu.min() < -0.02 and ta.min() > -0.006
+    # default "excess" mode leaves the user's own penetration alone (identical rooms exact)
+    ex = Adapter(pair, walk.skeleton, roles).run(walk)
+    assert np.abs(_positions(ex) - _positions(walk)).max() < 1e-9
+
+
+def test_temporal_coherence_term_smooths_corrections(walk: Motion) -> None:
+    pair = make_pair({}, room_scale=1.2)
+    roles = roles_for(walk.skeleton)
+    cfg = AdapterConfig(blend=False)
+
+    def jerk(c: AdapterConfig) -> float:
+        """Mean |second difference| (m) of the knee correction: avatar knee - init knee."""
+        av, diags = Adapter(pair, walk.skeleton, roles, c).run(walk, return_diagnostics=True)
+        init = walk.positions() + (np.array([d.targets_P[0] for d in diags]) - walk.root_pos
+                                   )[:, None, :]
+        corr = _positions(av)[:, list(roles.knee)] - init[:, list(roles.knee)]
+        return float(np.abs(np.diff(corr, n=2, axis=0)).mean())
+
+    assert jerk(cfg.replace(temporal_weight=1e-3)) < 0.8 * jerk(cfg)
+
+
+def test_per_object_delta_override_changes_importance(skel) -> None:
+    clip, pair, info = sit_clip(skel)
+    base = Adapter(pair, skel, roles_for(skel)).run(clip, return_diagnostics=True)[1]
+    wide = Adapter(pair, skel, roles_for(skel), AdapterConfig(
+        delta_overrides={"chair": (1.2, 0.6)})).run(clip, return_diagnostics=True)[1]
+    w0 = np.array([d.importance[0] for d in base])
+    w1 = np.array([d.importance[0] for d in wide])
+    assert np.all(w1 >= w0 - 1e-12) and (w1 > 0).sum() > (w0 > 0).sum()
