@@ -232,7 +232,8 @@ def test_floor_tps_keeps_the_room_inside_the_remote_walls(name: str, max_outside
     pair = load_pair(name)
     f, _, _ = _floor_tps(pair)
     lo, hi = pair.local.room.min(axis=0), pair.local.room.max(axis=0)
-    g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 61), np.linspace(lo[1], hi[1], 61)),
+    c = (np.arange(60) + 0.5) / 60  # cell centres of a 60 x 60 grid
+    g = np.stack(np.meshgrid(lo[0] + c * (hi[0] - lo[0]), lo[1] + c * (hi[1] - lo[1])),
                  axis=-1).reshape(-1, 2)
     g = g[points_in_polygon(g, pair.local.room)]
     outside = ~points_in_polygon(f(g), pair.remote.room, tol=0.01)
