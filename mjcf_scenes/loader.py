@@ -188,6 +188,11 @@ def load_scene(xml: str | Path) -> Scene:
         fr = data.geom_xmat[fi].reshape(3, 3)
         corners = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]])
         room = (data.geom_xpos[fi] + corners @ fr.T)[:, :2]
+    gaps = np.linalg.norm(room - np.roll(room, -1, axis=0), axis=1)
+    if gaps.min() < DUPLICATE_TOL:
+        k = int(np.argmin(gaps))
+        raise SceneError(f"{path}: room corners {k} and {(k + 1) % len(room)} coincide at "
+                         f"{np.round(room[k], 4).tolist()}")
     if abs(_polygon_area(room)) < 1e-6:
         raise SceneError(f"{path}: room polygon has zero area")
     if _polygon_area(room) < 0:  # make CCW, keeping corner 0 first

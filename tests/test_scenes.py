@@ -358,6 +358,9 @@ MALFORMED = {
         _xml(floor_cps=""),
         _xml(floor_cps="", room=ROOM + '<site name="room.4" pos="-1 1.5 0"/>'),
         "automatic floor control points need rooms with the same number of corners"),
+    "duplicate room corner": (
+        _xml(room=ROOM + '<site name="room.4" pos="0 3 0"/>'), None,
+        "room corners 3 and 4 coincide at \\[0.0, 3.0\\]"),
     "body without geoms": (_xml(body='<body name="ghost" pos="1 1 0"/>'), None,
                            "body 'ghost' has no geoms"),
 }
