@@ -8,8 +8,9 @@
    point (Sec. 5.1, Eqs. 3-7), and the F_P / F_Oc targets of the key joints (Eq. 8);
 4. three LM stages on displacement maps of the initial pose (Sec. 7): root position (Eq. 13-18),
    spine (Eq. 19-22), each limb (Eq. 23-26), warm-started from the previous frame;
-5. refinement (Sec. 8): rotate penetrating hand/foot tips out; temporal blending of the
-   *corrections* relative to the initial pose (NOTES.md: blending displacements, not poses).
+5. Sec. 8: temporal blending of the *corrections* relative to the initial pose (NOTES.md:
+   blending displacements, not poses), then the refinement that rotates penetrating hand/foot
+   tips out (after the blend, so the blend lag cannot sink a lifted tip again).
 
 Blending is defined per second: the previous frame's weight is blend_prev ** (blend_ref_fps * dt)
 (``AdapterConfig.blend_weight``). The global placement of step 3 is an instantaneous function of
@@ -32,7 +33,13 @@ import numpy as np
 from .config import AdapterConfig
 from .errors import AdapterError
 from .importance import importance
-from .kinematics import KinematicModel, blend_corrections, fk_into, quats_to_mats
+from .kinematics import (
+    KinematicModel,
+    blend_corrections,
+    fk_into,
+    mats_to_quats,
+    quats_to_mats,
+)
 from .refine import lift_rotation, tip_depths
 from .skeleton import Frame, Motion, Skeleton
 from .solver import solve_stage
@@ -45,7 +52,7 @@ from .targets import (
     user_heading,
 )
 
-STAGES = ("targets", "root", "spine", "limbs", "refine", "blend")
+STAGES = ("targets", "root", "spine", "limbs", "blend", "refine")
 
 
 @dataclass
@@ -377,14 +384,9 @@ class Adapter:
         t4 = time.perf_counter()
         times["limbs"] = 1e3 * (t4 - t3)
 
-        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
-        fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
-        if cfg.refine:
-            self._refine(flags)
-        t5 = time.perf_counter()
-        times["refine"] = 1e3 * (t5 - t4)
-
-        # --- 8 temporal blending of the corrections relative to M_init (per second)
+        # --- 8 temporal blending of the corrections relative to M_init (per second), then the
+        # end-effector refinement on the blended pose (the paper refines, then blends; blending
+        # after the lift would sink a lifted tip back by the blend lag, measured 2-5 cm)
         alpha = cfg.blend_weight(dt) if self._has_prev else 0.0
         u = root1 - root_init
         if alpha > 0:
@@ -393,15 +395,26 @@ class Adapter:
         blend_corrections(Rl_init, self._Rl, self._prev_corr_q, alpha, out_q)
         self._prev_u[:] = u
         self._has_prev = True
-        out_root = root_init + u
+        t5 = time.perf_counter()
+        times["blend"] = 1e3 * (t5 - t4)
+
+        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
+        if cfg.refine:
+            fk_into(P, O, root_init + u, self._Rl, self._pos, self._Rw)
+            if self._refine(flags):
+                mats_to_quats(self._Rl, out_q)
         t6 = time.perf_counter()
-        times["blend"] = 1e3 * (t6 - t5)
+        times["refine"] = 1e3 * (t6 - t5)
+        out_root = root_init + u
         times["total"] = 1e3 * (t6 - t_start)
         return AvatarFrame(out_root, out_q, c_name, omega, tP, tO, energy, iters, times,
                            tuple(flags))
 
-    def _refine(self, flags: list[str]) -> None:
-        """Sec. 8: rotate each hand/foot whose tip is below the floor or an object top."""
+    def _refine(self, flags: list[str]) -> bool:
+        """Sec. 8: rotate each hand/foot whose tip is below the floor or an object top.
+
+        Works on self._Rl with self._pos/_Rw holding its FK; True if a rotation was changed.
+        """
         cfg, km = self.config, self.km
         pos, Rw = self._pos, self._Rw
         own, off = self._tip_owner, self._tip_off
@@ -409,7 +422,7 @@ class Adapter:
         depth = tip_depths(tips, self._remote_objs, self._remote_tops, self._remote_floor,
                            self._remote_sd.aabbs)
         if not np.any(depth > cfg.refine_eps):
-            return
+            return False
         if cfg.refine_mode == "excess":
             pu, Ru = self._pos_user, self._Rw_user
             tips_u = pu[own] + np.einsum("kab,kb->ka", Ru[own], off)
@@ -426,5 +439,4 @@ class Adapter:
             self._Rl[e] = Rw[p].T @ (R @ Rw[e])
             changed = True
             flags.append(f"refined_{('lhand', 'rhand', 'lfoot', 'rfoot')[k]}")
-        if changed:
-            fk_into(km.parents, km.offsets, pos[0].copy(), self._Rl, pos, Rw)
+        return changed

@@ -1,13 +1,16 @@
 """Pose refinement (paper Sec. 8): rotate penetrating hand/foot tips out of floors and tops.
 
 The penetration depth is the height of the tip below the surface: below the floor (z = 0), or
-below an object's top when the tip is inside it. The end effector is rotated, as the root yaw of
-Sec. 5.1 is, by the rotation aligning (tip - joint) with (tip + depth z - joint); the lifted tip
-then sits at or above the surface whenever the limb segment is long enough to reach it.
+below an object's top when the tip is inside it. The end effector is rotated in the vertical
+plane of its (joint -> tip) segment by the angle that raises the tip by exactly the depth (the
+paper's "in the same way as the root orientation" leaves the angle implicit; aligning with
+tip + depth z raises the tip by less than the depth); the tip then sits on the surface whenever
+the segment is long enough to reach it.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -39,19 +42,20 @@ def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: 
 
 
 def lift_rotation(a: np.ndarray, depth: float) -> np.ndarray:
-    """World rotation (3, 3) turning segment a (joint -> tip) so its tip rises by ``depth``.
+    """World rotation (3, 3) turning segment a (joint -> tip) up so its tip rises by ``depth``.
 
-    Rotation from a to b = a + depth z about their common perpendicular (Rodrigues).
+    The rotation is in the vertical plane of a (axis a x z), by the angle that raises the tip
+    exactly: elevation asin(a_z/|a|) -> asin((a_z + depth)/|a|); when that is out of reach the
+    segment is turned straight up (best effort). Identity for a vertical or zero segment.
     """
-    b = a + np.array([0.0, 0.0, depth])
-    na, nb = np.linalg.norm(a), np.linalg.norm(b)
-    if na < 1e-9 or nb < 1e-9:
-        return np.eye(3)
-    u, w = a / na, b / nb
-    axis = np.cross(u, w)
-    s, c = np.linalg.norm(axis), float(np.dot(u, w))
-    if s < 1e-12:
+    na = float(np.linalg.norm(a))
+    axis = np.array([a[1], -a[0], 0.0])  # a x z
+    s = float(np.linalg.norm(axis))
+    if na < 1e-9 or s < 1e-9 or depth <= 0:
         return np.eye(3)
     k = axis / s
+    el0 = math.asin(max(-1.0, min(1.0, a[2] / na)))
+    el1 = math.asin(min(1.0, (a[2] + depth) / na))
+    phi = el1 - el0
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    return np.eye(3) + math.sin(phi) * K + (1.0 - math.cos(phi)) * (K @ K)

@@ -249,8 +249,12 @@ def test_lift_rotation_raises_tip_by_depth() -> None:
     R = lift_rotation(a, 0.03)
     b = R @ a
     assert np.linalg.norm(b) == pytest.approx(np.linalg.norm(a))
-    assert b[2] == pytest.approx(a[2] + 0.03, abs=2e-3)  # rises (almost) by the depth
+    assert b[2] == pytest.approx(a[2] + 0.03, abs=1e-12)  # rises exactly by the depth
+    assert b[:2] @ [0, 1] == pytest.approx(0.0, abs=1e-12)  # stays in its vertical plane
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    up = lift_rotation(a, 1.0) @ a  # out of reach: straight up
+    np.testing.assert_allclose(up, [0, 0, np.linalg.norm(a)], atol=1e-12)
+    np.testing.assert_allclose(lift_rotation(np.array([0, 0, -0.1]), 0.05), np.eye(3))
 
 
 def test_tip_depths_floor_and_object_top() -> None:
