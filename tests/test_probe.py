@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -143,3 +144,41 @@ def test_probe_throughput_on_cmu_clip(cmu_dir):
     print(f"probe throughput: {fps:.0f} frames/s ({len(m)} frames, office local)")
     assert fps > 2000  # target 10k on an idle core; loose bound for shared CI machines
     assert res.joint_pos.shape == (len(m), m.skeleton.n_joints, 3)
+
+
+
+def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel):
+    """Tiny offscreen render (skips when no headless GL): the orange user is in the left half,
+    the blue avatar in the right half, and the CLI writes the same kind of sheet."""
+    import imageio.v2 as imageio
+
+    from adapter.bvh import write_bvh
+    from bench.cli import main
+    from bench.render import ViewConfig, render_frames_png, select_gl
+
+    try:
+        select_gl()
+    except BenchError as e:
+        pytest.skip(str(e))
+    F = 10
+    root = np.tile([0.0, 0.0, SOLE_BELOW_ROOT], (F, 1))
+    m = Motion(skel, 30.0, root, identity(skel, F))
+    room = '<body name="box" pos="2 2 0.2"><geom type="box" size="0.2 0.2 0.2"/></body>'
+    pair = SimpleNamespace(local=scene(room), remote=scene(room))
+    view = ViewConfig(width=96, height=72, camera="track", azimuth=90, elevation=-10)
+    idx = render_frames_png(m, m, pair, roles_for(skel), tmp_path / "s.png", [0, 9], view)
+    img = imageio.imread(tmp_path / "s.png").astype(int)
+    assert idx == [0, 9] and img.shape == (72, 4 * 96, 3)
+    left, right = img[:, :96], img[:, 96:192]
+    assert ((left[..., 0] - left[..., 2]) > 60).sum() > 100  # orange user
+    assert ((right[..., 2] - right[..., 0]) > 60).sum() > 100  # blue avatar
+    assert ((left[..., 2] - left[..., 0]) > 60).sum() == 0
+
+    (tmp_path / "pair").mkdir()
+    for side in ("local", "remote"):
+        (tmp_path / "pair" / f"{side}.xml").write_text(scene(room))
+    write_bvh(m, tmp_path / "user.bvh")
+    rc = main(["render", "--motion", str(tmp_path / "user.bvh"), "--avatar",
+               str(tmp_path / "user.bvh"), "--pair", str(tmp_path / "pair"), "--width", "64",
+               "--height", "48", "--out", str(tmp_path / "cli.png"), "--sheet", "2"])
+    assert rc == 0 and imageio.imread(tmp_path / "cli.png").shape == (48, 2 * 2 * 64, 3)
