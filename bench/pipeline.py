@@ -1,0 +1,234 @@
+"""One adaptation run in memory: load -> adapt frame by frame -> probe both rooms -> metrics.
+
+`adapt`, `demo`, `sweep` and `corpus` all go through :func:`adapt_clip`, so a number in a sweep
+table is the number `adapt` writes to metrics.json for the same inputs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adapter.skeleton import Motion
+
+from .errors import BenchError
+
+
+@dataclass
+class LoadedClip:
+    """A user motion ready for the adapter: grounded, T-pose dropped, with what was done to it."""
+
+    motion: Motion
+    labels: Any = None  # bench.labels.Labels or None
+    name: str = ""
+    notes: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class AdaptResult:
+    avatar: Motion
+    diagnostics: list
+    metrics: dict[str, Any]
+    per_frame: dict[str, np.ndarray]
+
+
+def _is_rest_pose(motion: Motion) -> bool:
+    """Frame 0 is a rest/T-pose when all its non-root joints are near identity and frame 1 is not
+    (the CMU BVH conversions put one there)."""
+    if len(motion) < 3:
+        return False
+    w0 = np.abs(motion.rotations[0, 1:, 0])
+    w1 = np.abs(motion.rotations[1, 1:, 0])
+    ang0 = 2 * np.degrees(np.arccos(np.clip(w0, 0, 1)))
+    ang1 = 2 * np.degrees(np.arccos(np.clip(w1, 0, 1)))
+    return bool(np.median(ang0) < 1.0 and np.median(ang1) > 2.0)
+
+
+def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None = None,
+              drop_first: str = "auto", ground: bool = True) -> LoadedClip:
+    """Load a BVH (or AMC with ``asf``) as the adapter's user stream, with labels if beside it.
+
+    ``drop_first``: "auto" drops a rest pose at frame 0 (CMU), "yes"/"no" force it.
+    ``ground``: shift the clip rigidly so its stance feet are on z = 0 (CMU floors are off by
+    2-6 cm, NOTES.md), recording the offset in ``notes``.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BenchError(f"{path}: no such motion file")
+    notes: dict[str, Any] = {}
+    if path.suffix.lower() == ".amc":
+        from adapter.asf import read_asf_amc
+
+        if not asf:
+            raise BenchError(f"{path}: an AMC file needs --asf SKELETON.asf")
+        motion = read_asf_amc(asf, path, fps=fps or 120.0)
+    else:
+        from adapter.bvh import read_bvh
+
+        motion = read_bvh(path)
+    if drop_first == "yes" or (drop_first == "auto" and _is_rest_pose(motion)):
+        motion = motion.drop_first()
+        notes["dropped_rest_frame"] = True
+    if fps and abs(fps - motion.fps) > 1e-6:
+        from adapter.resample import resample
+
+        motion = resample(motion, fps)
+        notes["resampled_fps"] = fps
+    labels = None
+    lab_path = path.with_suffix(".labels.csv")
+    if lab_path.exists():
+        from bench.labels import read_labels
+
+        labels = read_labels(lab_path)
+        if len(labels) != len(motion):
+            raise BenchError(f"{lab_path}: {len(labels)} label rows for {len(motion)} frames")
+    elif ground:
+        from bench.sanity import ground_motion
+
+        motion, offset = ground_motion(motion)
+        notes["ground_offset_m"] = float(offset)
+    return LoadedClip(motion, labels, path.stem, notes)
+
+
+def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
+    """Move a real clip into the pair's local room when it does not fit there as captured.
+
+    ``mode``: "auto" (move only if needed), "always", "none". Generated clips (with labels)
+    were made for their room and are never moved.
+    """
+    from .placement import fits_as_is, place_in_room
+
+    if mode == "none" or clip.labels is not None:
+        return clip
+    if mode == "auto" and fits_as_is(clip.motion, pair.local):
+        return clip
+    motion, pl = place_in_room(clip.motion, pair.local)
+    notes = dict(clip.notes, placement={"yaw_deg": float(np.degrees(pl.yaw_rad)),
+                                        "shift_m": [float(x) for x in pl.shift],
+                                        "clearance_m": pl.clearance_m})
+    return LoadedClip(motion, clip.labels, clip.name, notes)
+
+
+def default_clip() -> tuple[LoadedClip, Any]:
+    """The embedded default: the generated office clip and the office pair."""
+    from bench.motion_gen import default_clip as _default
+
+    motion, labels, pair = _default()
+    return LoadedClip(motion, labels, "office_default", {"generated": True}), pair
+
+
+def load_pair_arg(arg: str | os.PathLike):
+    """A scene pair from a folder or the name of a shipped pair."""
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    p = Path(arg)
+    if not p.exists():
+        try:
+            p = pair_dir(str(arg))
+        except Exception as e:  # unknown name
+            raise BenchError(
+                f"{arg}: neither a pair folder nor a shipped pair name ({e})"
+            ) from None
+    return load_pair(p)
+
+
+def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps", config=None,
+               roles=None) -> AdaptResult:
+    """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` and measure both sides."""
+    from adapter.adapter import Adapter
+    from adapter.config import AdapterConfig
+    from adapter.roles import roles_for
+    from bench.evaluate import evaluate
+
+    if isinstance(clip, Motion):
+        clip = LoadedClip(clip, labels)
+    motion = clip.motion
+    labels = clip.labels if labels is None else labels
+    roles = roles or roles_for(motion.skeleton)
+    config = (config or AdapterConfig()).replace(method=method)
+    adapter = Adapter(pair, motion.skeleton, roles, config)
+    avatar, diags = adapter.run(motion, return_diagnostics=True)
+    timing = np.array([d.time_ms_total for d in diags])
+    targets = np.stack([d.targets_O for d in diags])
+    ev = evaluate(motion, avatar, pair, roles, labels=labels, targets=targets, timing_ms=timing)
+    metrics: dict[str, Any] = {
+        "method": method,
+        "clip": clip.name,
+        "pair": pair.name,
+        "frames": len(motion),
+        "fps": float(motion.fps),
+        "adapter_ms_median": float(np.median(timing)),
+        "adapter_ms_p99": float(np.percentile(timing, 99)),
+        "avatar": ev.summary["avatar"],
+        "user": ev.summary["user"],
+        "clip_notes": clip.notes,
+    }
+    per_frame = dict(ev.per_frame)
+    per_frame["adapter_ms"] = timing
+    per_frame["closest_object"] = np.array([d.closest_object or "" for d in diags])
+    imp = np.stack([d.importance for d in diags])
+    for k, name in enumerate(("root", "lhand", "rhand", "lfoot", "rfoot")):
+        per_frame[f"importance_{name}"] = imp[:, k]
+    per_frame["flags"] = np.array([";".join(d.flags) for d in diags])
+    return AdaptResult(avatar, diags, metrics, per_frame)
+
+
+def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str | os.PathLike,
+                  extra: dict | None = None) -> Path:
+    """Write avatar.bvh, metrics.json, frames.csv and paths.png to ``out`` atomically
+    (a temporary folder beside it, moved into place), so a failed run leaves no partial files."""
+    from adapter.bvh import write_bvh
+
+    from .plot_paths import plot_paths
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        write_bvh(result.avatar, tmp / "avatar.bvh")
+        metrics = dict(result.metrics)
+        if extra:
+            metrics.update(extra)
+        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+        _write_frames_csv(result.per_frame, len(result.avatar), result.avatar.fps,
+                          tmp / "frames.csv")
+        plot_paths(pair, clip.motion.positions(), result.avatar.positions(), roles,
+                   tmp / "paths.png", title=f"{clip.name}: {pair.name}, {result.metrics['method']}")
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _write_frames_csv(per_frame: dict[str, np.ndarray], n: int, fps: float, path: Path) -> None:
+    import csv
+
+    cols = [k for k, v in per_frame.items() if np.ndim(v) == 1 and len(v) == n]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["frame", "time_s", *cols])
+        for i in range(n):
+            row = [i, f"{i / fps:.4f}"]
+            for c in cols:
+                v = per_frame[c][i]
+                row.append(f"{v:.6g}" if isinstance(v, float | np.floating) else
+                           (int(v) if isinstance(v, bool | np.bool_) else v))
+            w.writerow(row)
