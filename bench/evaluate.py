@@ -92,6 +92,12 @@ def label_matrix(labels: Any, n_frames: int) -> np.ndarray:
     return np.where(out == None, "", out).astype(str)  # noqa: E711 (elementwise)
 
 
+def _room(scene: Any) -> np.ndarray | None:
+    """The scene's room polygon (K, 2) if it has one (a loaded Scene), else None."""
+    room = getattr(scene, "room", None)
+    return None if room is None else np.asarray(room, dtype=float)
+
+
 def _names_of(idx: np.ndarray, names: Sequence[str]) -> np.ndarray:
     lut = np.array([*names, ""], dtype=object)
     return lut[np.where(idx >= 0, idx, len(names))]
@@ -99,7 +105,7 @@ def _names_of(idx: np.ndarray, names: Sequence[str]) -> np.ndarray:
 
 def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
           test: np.ndarray, err: float, ref_user_depth: np.ndarray,
-          user_contact: np.ndarray) -> dict[str, float]:
+          user_contact: np.ndarray, room: np.ndarray | None) -> dict[str, float]:
     feet = list(roles.foot)
     foot_xy = res.joint_pos[:, feet, :2]
     foot_h = res.key_height[:, 3:5]
@@ -108,6 +114,8 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
     sm = M.smoothness(res.joint_pos, motion.fps)
     steps = M.step_lengths(foot_xy, foot_h, motion.fps)
     cs = M.contact_scores(ref, test)
+    exit_ = M.room_exit(res.joint_pos[..., :2], room) if room is not None else \
+        {"frames": 0.0, "max_m": 0.0}
     return {
         "penetration_furniture_max_m": furn["max_m"],
         "penetration_furniture_mean_m": furn["mean_m"],
@@ -128,6 +136,8 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
         "jerk_max": sm["jerk_max"],
         "step_length_mean_m": float(steps.mean()) if steps.size else 0.0,
         "steps": float(steps.size),
+        "room_exit_frames": exit_["frames"],
+        "room_exit_max_m": exit_["max_m"],
     }
 
 
@@ -170,9 +180,10 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
         avatar_err = M.contact_error(avatar_ref, dist=ar.key_dist)
 
     user_contact = (user_ref >= 0).any(axis=1)
-    s_user = _side(ur, user, roles, user_ref, user_geo, user_err, np.zeros(F), user_contact)
+    s_user = _side(ur, user, roles, user_ref, user_geo, user_err, np.zeros(F), user_contact,
+                   _room(pair.local))
     s_av = _side(ar, avatar, roles, avatar_ref, avatar_geo, avatar_err, ur.furniture_depth,
-                 user_contact)
+                 user_contact, _room(pair.remote))
     s_av["step_length_ratio"] = (s_av["step_length_mean_m"] / s_user["step_length_mean_m"]
                                  if s_user["step_length_mean_m"] > 0 else 0.0)
     if timing_ms is not None:

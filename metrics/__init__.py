@@ -14,6 +14,7 @@ from .penetration import (
     ground_penetrate,
     non_collision_fraction,
 )
+from .room import outside_distance, room_exit
 from .skating import skate_mm, skate_ratio
 from .smoothness import acceleration, jerk, smoothness
 from .timing import timing_summary
@@ -22,6 +23,7 @@ __all__ = [
     "CONTACT_DIST_M", "acceleration", "contact_error", "contact_scores",
     "contacts_from_distance", "contacts_from_labels", "foot_strikes", "furniture_penetration",
     "ground_float", "ground_penetrate", "jerk", "locomotion_collision_frames",
-    "non_collision_fraction", "planted", "skate_mm", "skate_ratio", "smoothness", "step_lengths",
+    "non_collision_fraction", "outside_distance", "planted", "room_exit", "skate_mm",
+    "skate_ratio", "smoothness", "step_lengths",
     "timing_summary",
 ]

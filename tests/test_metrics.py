@@ -153,3 +153,11 @@ def test_locomotion_collision_frames():
 def test_timing_summary():
     s = M.timing_summary(np.arange(1, 101, dtype=float))
     assert s["median_ms"] == pytest.approx(50.5) and s["p99_ms"] == pytest.approx(99.01)
+
+
+def test_room_exit_distance():
+    room = np.array([[0, 0], [4, 0], [4, 3], [0, 3]], dtype=float)
+    pts = np.array([[1, 1], [5, 1], [-1, -1], [2, 3], [2, 3.5]], dtype=float)
+    np.testing.assert_allclose(M.outside_distance(pts, room), [0, 1, np.sqrt(2), 0, 0.5])
+    xy = np.array([[[1, 1], [4.005, 1]], [[2, 2], [4.3, 2]]])
+    assert M.room_exit(xy, room) == {"frames": 1.0, "max_m": pytest.approx(0.3)}
