@@ -39,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{clip.name} in {pair.name} ({args.method}): {m['frames']} frames, "
           f"adapter {m['adapter_ms_median']:.3f} ms median / {m['adapter_ms_p99']:.3f} ms p99")
     print(format_table({args.method: m}))
+    for a in clip.notes.get("anomalies", []):
+        print(f"clip anomaly (the user's, not the adapter's): {a}")
     print(f"wrote {out}/avatar.bvh, metrics.json, frames.csv, paths.png")
     return 0
 

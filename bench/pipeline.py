@@ -39,43 +39,31 @@ class AdaptResult:
     per_frame: dict[str, np.ndarray]
 
 
-def _is_rest_pose(motion: Motion) -> bool:
-    """Frame 0 is a rest/T-pose when all its non-root joints are near identity and frame 1 is not
-    (the CMU BVH conversions put one there)."""
-    if len(motion) < 3:
-        return False
-    w0 = np.abs(motion.rotations[0, 1:, 0])
-    w1 = np.abs(motion.rotations[1, 1:, 0])
-    ang0 = 2 * np.degrees(np.arccos(np.clip(w0, 0, 1)))
-    ang1 = 2 * np.degrees(np.arccos(np.clip(w1, 0, 1)))
-    return bool(np.median(ang0) < 1.0 and np.median(ang1) > 2.0)
-
-
 def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None = None,
-              drop_first: str = "auto", ground: bool = True) -> LoadedClip:
+              keep_rest: bool = False, ground: bool = True, amc_fps: float = 120.0
+              ) -> LoadedClip:
     """Load a BVH (or AMC with ``asf``) as the adapter's user stream, with labels if beside it.
 
-    ``drop_first``: "auto" drops a rest pose at frame 0 (CMU), "yes"/"no" force it.
-    ``ground``: shift the clip rigidly so its stance feet are on z = 0 (CMU floors are off by
-    2-6 cm, NOTES.md), recording the offset in ``notes``.
+    A rest pose at frame 0 (CMU) is dropped unless ``keep_rest``. The clip's sanity report
+    (bench.sanity) rides along in ``notes["anomalies"]`` so a bad clip is never mistaken for a
+    bad adapter. ``ground`` shifts a real clip rigidly so its stance feet are on z = 0 (CMU floors
+    are off by 2-6 cm, NOTES.md); generated clips (labels beside them) are left as they are.
+    An AMC without ``asf`` uses the subject's ASF beside it (``16_11.amc`` -> ``16.asf``).
     """
+    from .sanity import inspect_motion
+    from .sanity import load_clip as read_clip
+
     path = Path(path)
     if not path.exists():
         raise BenchError(f"{path}: no such motion file")
-    notes: dict[str, Any] = {}
-    if path.suffix.lower() == ".amc":
-        from adapter.asf import read_asf_amc
-
-        if not asf:
+    if path.suffix.lower() == ".amc" and not asf:
+        guess = path.parent / (path.stem.split("_")[0] + ".asf")
+        if not guess.exists():
             raise BenchError(f"{path}: an AMC file needs --asf SKELETON.asf")
-        motion = read_asf_amc(asf, path, fps=fps or 120.0)
-    else:
-        from adapter.bvh import read_bvh
-
-        motion = read_bvh(path)
-    if drop_first == "yes" or (drop_first == "auto" and _is_rest_pose(motion)):
-        motion = motion.drop_first()
-        notes["dropped_rest_frame"] = True
+        asf = str(guess)
+    motion, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest)
+    notes: dict[str, Any] = {"format": info.fmt, "units": info.units,
+                             "first_file_frame": info.first_frame}
     if fps and abs(fps - motion.fps) > 1e-6:
         from adapter.resample import resample
 
@@ -89,10 +77,13 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
         labels = read_labels(lab_path)
         if len(labels) != len(motion):
             raise BenchError(f"{lab_path}: {len(labels)} label rows for {len(motion)} frames")
-    elif ground:
-        from bench.sanity import ground_motion
+    report = inspect_motion(motion, info)
+    notes["anomalies"] = [" ".join(str(e).split()) for e in report.anomalies
+                          if e.kind != "frozen"]
+    if ground and labels is None:
+        from .sanity import ground_motion
 
-        motion, offset = ground_motion(motion)
+        motion, offset = ground_motion(motion, report.floor_z)
         notes["ground_offset_m"] = float(offset)
     return LoadedClip(motion, labels, path.stem, notes)
 
