@@ -410,6 +410,7 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
     """Run the cells not yet stored in ``out_dir``, persist each, rebuild the results table.
 
     ``workers`` defaults to all local cores; 1 runs in this process. Returns all stored rows.
+    One sweep process per ``out_dir`` at a time (a second one would redo the same cells).
     """
     cells = list(cells)
     ids = [c.cell_id for c in cells]
@@ -418,6 +419,8 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
     done = finished_ids(out_dir)
     todo = [c for c in cells if c.cell_id not in done]
     cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
+    for stale in cells_dir(out_dir).glob(".*.tmp"):  # half-written files of a killed run
+        stale.unlink(missing_ok=True)
     bar = _bar(len(cells), len(cells) - len(todo), progress)
     try:
         if backend == "ray":

@@ -133,6 +133,7 @@ def test_sigkill_then_resume_gives_the_same_table(tmp_path: Path) -> None:
     assert not (out / "results.parquet").exists()
     for p in cells.glob("*.json"):  # every stored cell is complete JSON
         json.loads(p.read_text())
+    (cells / ".deadbeef.half.tmp").write_text('{"cell_id": "dead')  # as a kill can leave
     calls = []
 
     def counting(cell: Cell) -> dict:
@@ -150,6 +151,7 @@ def test_sigkill_then_resume_gives_the_same_table(tmp_path: Path) -> None:
     calls.clear()
     run_sweep(small_spec(tmp_path).cells(), out, cell_fn=counting, workers=1, progress=False)
     assert calls == [] and len(read_results(out / "results.parquet")) == 60
+    assert not list(cells.glob(".*.tmp"))
 
 
 def test_parallel_equals_serial(tmp_path: Path) -> None:
