@@ -8,9 +8,9 @@
    point (Sec. 5.1, Eqs. 3-7), and the F_P / F_Oc targets of the key joints (Eq. 8);
 4. three LM stages on displacement maps of the initial pose (Sec. 7): root position (Eq. 13-18),
    spine (Eq. 19-22), each limb (Eq. 23-26), warm-started from the previous frame;
-5. Sec. 8: temporal blending of the *corrections* relative to the initial pose (NOTES.md:
-   blending displacements, not poses), then the refinement that rotates penetrating hand/foot
-   tips out (after the blend, so the blend lag cannot sink a lifted tip again).
+5. Sec. 8: refinement that rotates penetrating hand/foot tips out, then temporal blending of
+   the *corrections* relative to the initial pose (NOTES.md: blending displacements, not
+   poses), then a second lift of what the blend lag left below the surface.
 
 Blending is defined per second: the previous frame's weight is blend_prev ** (blend_ref_fps * dt)
 (``AdapterConfig.blend_weight``). The global placement of step 3 is an instantaneous function of
@@ -40,7 +40,7 @@ from .kinematics import (
     mats_to_quats,
     quats_to_mats,
 )
-from .refine import lift_rotation, tip_depths
+from .refine import lift_rotation, soft_lift, tip_depths
 from .skeleton import Frame, Motion, Skeleton
 from .solver import solve_stage
 from .targets import (
@@ -52,7 +52,7 @@ from .targets import (
     user_heading,
 )
 
-STAGES = ("targets", "root", "spine", "limbs", "blend", "refine")
+STAGES = ("targets", "root", "spine", "limbs", "refine", "blend")
 
 
 @dataclass
@@ -341,11 +341,15 @@ class Adapter:
         # --- 7.2 spine: 1.0 E_S + 1e-4 E_P over root + spine rotations (Eq. 19-22)
         ls = cfg.lambda_s if cfg.use_ES else 0.0
         rc_sw_s = np.sqrt(ls * omega[1:3])
+        # beyond the paper (keep_user_pose): a pose term fading in as the hands leave objects,
+        # so the spine returns continuously (with 1e-4 alone any omega > ~1e-3 bends it fully)
+        keep = (1.0 - float(np.max(omega[1:3]))) if cfg.keep_user_pose else 0.0
+        lp_spine = cfg.lambda_p_spine + cfg.lambda_keep_spine * keep
         if np.any(rc_sw_s > 0) or (tmp > 0 and np.any(self._x_spine != 0)):
             x_prev = self._x_spine.copy()
             solve_stage(P, O, anc, root1, Rl_init, self.spine_vars, False, self._empty_i,
                         self._empty_p, self._empty_v, rc_base[:2], rc_target[:2], rc_len[:2],
-                        rc_sw_s, math.sqrt(cfg.lambda_p_spine), tmp, x_prev, cfg.max_iter_spine,
+                        rc_sw_s, math.sqrt(lp_spine), tmp, x_prev, cfg.max_iter_spine,
                         cfg.solver_tol, self._x_spine, self._Rl, self._pos, self._Rw, info)
             energy["spine"] = (float(info[1]), float(info[2]))
             iters["spine"] = int(info[0])
@@ -361,18 +365,27 @@ class Adapter:
         e_before = e_after = 0.0
         n_it = 0
         reg = math.sqrt(cfg.lambda_p_limb)
+        fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
         for k, (joints, eff) in enumerate(zip(self.limbs, self.effectors, strict=True)):
             w = omega[k + 1]
             is_leg = k >= 2
             wo = use_o * cfg.lambda_o_limb * w
-            wf = cfg.lambda_f * (1.0 - w) if (is_leg and cfg.use_Ef) else 0.0
+            if is_leg:
+                wf = cfg.lambda_f * (1.0 - w) if cfg.use_Ef else 0.0
+                t_keep = tP[k + 1]
+            else:
+                # beyond the paper (keep_user_pose): the arm's analogue of E_f, the hand where
+                # the placed user pose has it, weight (1 - omega): the paper's arm minimiser
+                # does not depend on omega (E_P = 1e-5 only), so the hand snaps back at omega 0
+                wf = cfg.lambda_f * (1.0 - w) if cfg.keep_user_pose else 0.0
+                t_keep = self._pos[eff].copy()
             xl = self._x_limb[k]
             if wo <= 0 and wf <= 0 and not (tmp > 0 and np.any(xl != 0)):
                 xl[:] = 0.0
                 continue
             self._Rl_b[:] = self._Rl
             solve_stage(P, O, anc, root1, self._Rl_b, joints, False,
-                        np.array([eff, eff], dtype=np.int64), np.stack([tO[k + 1], tP[k + 1]]),
+                        np.array([eff, eff], dtype=np.int64), np.stack([tO[k + 1], t_keep]),
                         np.sqrt([wo, wf]), self._empty_i, self._empty_p, self._empty_v,
                         self._empty_v, reg, tmp, xl.copy(), cfg.max_iter_limb, cfg.solver_tol,
                         xl, self._Rl, self._pos, self._Rw, info)
@@ -384,9 +397,16 @@ class Adapter:
         t4 = time.perf_counter()
         times["limbs"] = 1e3 * (t4 - t3)
 
-        # --- 8 temporal blending of the corrections relative to M_init (per second), then the
-        # end-effector refinement on the blended pose (the paper refines, then blends; blending
-        # after the lift would sink a lifted tip back by the blend lag, measured 2-5 cm)
+        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
+        fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
+        if cfg.refine:
+            self._refine(flags)
+        t5 = time.perf_counter()
+        times["refine"] = 1e3 * (t5 - t4)
+
+        # --- 8 temporal blending of the corrections relative to M_init (per second); the
+        # blend lags a lift that grows, so the residual depth is lifted once more after it
+        # (not stored in the blend state: next frame blends the refined corrections again)
         alpha = cfg.blend_weight(dt) if self._has_prev else 0.0
         u = root1 - root_init
         if alpha > 0:
@@ -395,22 +415,18 @@ class Adapter:
         blend_corrections(Rl_init, self._Rl, self._prev_corr_q, alpha, out_q)
         self._prev_u[:] = u
         self._has_prev = True
-        t5 = time.perf_counter()
-        times["blend"] = 1e3 * (t5 - t4)
-
-        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
-        if cfg.refine:
+        if cfg.refine and alpha > 0:
             fk_into(P, O, root_init + u, self._Rl, self._pos, self._Rw)
-            if self._refine(flags):
+            if self._refine(None):
                 mats_to_quats(self._Rl, out_q)
         t6 = time.perf_counter()
-        times["refine"] = 1e3 * (t6 - t5)
+        times["blend"] = 1e3 * (t6 - t5)
         out_root = root_init + u
         times["total"] = 1e3 * (t6 - t_start)
         return AvatarFrame(out_root, out_q, c_name, omega, tP, tO, energy, iters, times,
                            tuple(flags))
 
-    def _refine(self, flags: list[str]) -> bool:
+    def _refine(self, flags: list[str] | None) -> bool:
         """Sec. 8: rotate each hand/foot whose tip is below the floor or an object top.
 
         Works on self._Rl with self._pos/_Rw holding its FK; True if a rotation was changed.
@@ -429,6 +445,7 @@ class Adapter:
             du = tip_depths(tips_u, self._local_objs, self._local_tops, self._local_floor,
                             self._local_sd.aabbs)
             depth = depth - np.maximum(du, 0.0)
+        depth = soft_lift(depth, cfg.refine_soft)
         changed = False
         for k, e in enumerate(self.effectors):
             if not self._has_tip[k] or depth[k] <= cfg.refine_eps:
@@ -438,5 +455,6 @@ class Adapter:
             p = int(km.parents[e])
             self._Rl[e] = Rw[p].T @ (R @ Rw[e])
             changed = True
-            flags.append(f"refined_{('lhand', 'rhand', 'lfoot', 'rfoot')[k]}")
+            if flags is not None:
+                flags.append(f"refined_{('lhand', 'rhand', 'lfoot', 'rfoot')[k]}")
         return changed

@@ -78,6 +78,8 @@ class AdapterConfig:
     # floors below z = 0); "absolute" is the paper's rule (any tip below a surface).
     refine_mode: str = "excess"
     refine_eps: float = 1e-4  # m, depth ignored below this
+    # Width (m) of the C1 onset ramp of the lift (refine.soft_lift): residual depth <= width/4.
+    refine_soft: float = 0.01
     # --- Beyond the paper: temporal coherence term, weight on the squared rate of change of the
     # stage displacements (per second: residual sqrt(w) * (x - x_prev) / dt). 0 = paper.
     temporal_weight: float = 0.0
@@ -87,6 +89,14 @@ class AdapterConfig:
     # clearance to the surface: map the closest surface point and offset it along the mapped
     # normal by the user's signed distance (blended in by the joint's importance).
     contact_clearance: bool = True
+    # Beyond the paper: with the paper's weights the spine and arm minimisers do not depend on
+    # the hands' importance (only the tiny E_P competes with E_S / E_o), so a hand leaving an
+    # object snaps back when omega reaches ~0 (measured: 4-10 cm over a few frames). With this
+    # on, the arm also pulls the hand toward the placed user pose with weight lambda_f (1 - w)
+    # (the arm's analogue of E_f, Eq. 25) and the spine gets a pose term
+    # lambda_keep_spine (1 - max w_hand) |x_S|^2; both vanish at contact (w = 1). False = paper.
+    keep_user_pose: bool = True
+    lambda_keep_spine: float = 0.1
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0
@@ -109,6 +119,7 @@ class AdapterConfig:
                 raise ConfigError(f"config: {name} must be a finite number > 0, got {v!r}")
         nonneg = ("beta", "lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
+                  "refine_soft", "lambda_keep_spine",
                   "solver_tol")
         for name in nonneg:
             v = getattr(self, name)

@@ -22,6 +22,10 @@ def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: 
                aabbs: np.ndarray | None = None) -> np.ndarray:
     """Penetration depth (M,) of tips (M, 3), m: max of floor depth and depth below any top.
 
+    Inside an object the depth is min(top - z, -sd): the height below the top where the top is
+    the nearest face, and only the distance to the nearest (side) face otherwise, so the depth
+    is continuous when a tip enters through a side (no 10 cm lift out of a table's edge).
+
     ``aabbs`` (n, 2, 3) object bounds, if given, skip the signed distance of objects whose box
     holds no tip (a tip inside an object is inside its bounds): most frames need none.
     """
@@ -37,8 +41,20 @@ def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: 
         if not live:
             return depth
     sd = signed_distances([objects[k] for k in live], tips)
-    below_top = tops[live][None, :] - tips[:, 2:3]
+    below_top = np.minimum(tops[live][None, :] - tips[:, 2:3], -sd)
     return np.maximum(depth, np.max(np.where(sd < 0, below_top, -np.inf), axis=1))
+
+
+def soft_lift(depth: np.ndarray, width: float) -> np.ndarray:
+    """C1 ramp of the depth: 0 below 0, d^2/w up to w/2, d - w/4 beyond (w = ``width``, m).
+
+    Lifting by the ramp rather than the raw depth keeps the refined rotation C1 in time as a
+    tip starts to touch, at the price of a residual penetration of at most w/4.
+    """
+    d = np.asarray(depth, dtype=float)
+    if width <= 0:
+        return np.maximum(d, 0.0)
+    return np.where(d <= 0, 0.0, np.where(d < width / 2, d * d / width, d - width / 4))
 
 
 def lift_rotation(a: np.ndarray, depth: float) -> np.ndarray:

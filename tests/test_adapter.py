@@ -459,3 +459,28 @@ def test_per_object_delta_override_changes_importance(skel) -> None:
     w0 = np.array([d.importance[0] for d in base])
     w1 = np.array([d.importance[0] for d in wide])
     assert np.all(w1 >= w0 - 1e-12) and (w1 > 0).sum() > (w0 > 0).sum()
+
+
+def test_hand_leaving_table_does_not_snap(skel) -> None:
+    """With the paper's weights the arm solution ignores omega until ~1e-5, then snaps back."""
+    roles = roles_for(skel)
+    clip, pos, _ = _table_clip(skel, roles)
+    _, fwd = _lateral_flex(skel, roles)
+    rh = roles.hand[1]
+    tip = _hand_tip(Adapter(make_pair({}), skel, roles), clip, 1)[0]
+    top = float(min(tip[2], pos[rh, 2]))
+    center = np.r_[tip[:2] + 0.3 * fwd[:2], top / 2]
+    pair = make_pair({"table": (center, np.array([0.4, 0.4, top / 2]), 0.2)},
+                     obj_tf={"table": (math.radians(30), (0.0, 0.0), (top - 0.08) / top)})
+    F = 240  # the hand rests 0.5 s, then rises off the table over 1 s
+    lift = 0.9 - 0.7 * np.clip(np.arange(F) / 120.0 - 0.5, 0, 1)
+    rots = np.stack([_pose(skel, roles, 0.0, 0.0, a) for a in lift])
+    motion = Motion(skel, 120.0, np.tile(clip.root_pos[0], (F, 1)), rots)
+    user_step = np.linalg.norm(np.diff(motion.positions()[:, rh], axis=0), axis=1).max()
+
+    def max_step(cfg: AdapterConfig) -> float:
+        p = _positions(Adapter(pair, skel, roles, cfg).run(motion))[:, rh]
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).max())
+
+    assert max_step(AdapterConfig()) < user_step + 0.002
+    assert max_step(AdapterConfig(keep_user_pose=False)) > user_step + 0.01  # the paper's snap
