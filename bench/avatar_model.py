@@ -56,6 +56,7 @@ class BodyShape:
     toe_fraction: float = 0.8  # share of ankle->toe-joint length covered by the main foot box
     toe_extra: float = 0.04  # toe box reaches this far beyond the toe joint / end site
     ankle_height: float = 0.07  # sole at least this far below the ankle joint
+    density: float = 700.0  # kg/m^3: ~70 kg for an adult-sized skeleton (mass only for physics)
     key_margin: float = 0.03  # contacts reported within this distance for key-joint geoms
     min_bone: float = 1e-3  # bones shorter than this get no capsule
 
@@ -273,7 +274,8 @@ def build_avatar_model(scene: Any, skeleton: Skeleton, roles: Roles,
                 kw[arr] = [float(x) for x in np.asarray(kw[arr]).ravel()]
         bodies[j].add_geom(name=f"{AVATAR_PREFIX}{skel.names[j]}/{k}", contype=AVATAR_CONTYPE,
                            conaffinity=AVATAR_CONAFFINITY, rgba=list(rgba),
-                           margin=shape.key_margin if key >= 0 else 0.0, group=2, **kw)
+                           margin=shape.key_margin if key >= 0 else 0.0, group=2,
+                           density=shape.density, **kw)
         geom_joint.append(j)
         geom_key.append(key)
     for j in set(range(skel.n_joints)) - set(geom_joint):  # geom-less bodies need an inertia

@@ -142,14 +142,15 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
 
 
 def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any = None,
-             targets: np.ndarray | None = None, timing_ms: np.ndarray | None = None
-             ) -> EvalResult:
+             targets: np.ndarray | None = None, timing_ms: np.ndarray | None = None,
+             physics: bool = False) -> EvalResult:
     """Probe ``user`` in ``pair.local`` and ``avatar`` in ``pair.remote``; metrics of both.
 
     ``labels``: per-frame contact object per key joint (see :func:`label_matrix`);
     ``targets`` (F, 5, 3): F_O targets of the key joints (NaN where none) for the avatar's
     contact error (else its distance to the remote object surface); ``timing_ms`` (F,)
-    adapter time per frame, summarised into the avatar block.
+    adapter time per frame, summarised into the avatar block; ``physics``: also the root
+    residual (bench.physics, ~0.2 ms/frame per side) as root_force_* / root_torque_median.
     """
     if len(user) != len(avatar):
         raise BenchError(f"evaluate: user has {len(user)} frames, avatar {len(avatar)}")
@@ -186,6 +187,12 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
                  user_contact, _room(pair.remote))
     s_av["step_length_ratio"] = (s_av["step_length_mean_m"] / s_user["step_length_mean_m"]
                                  if s_user["step_length_mean_m"] > 0 else 0.0)
+    if physics:
+        from .physics import root_residual
+
+        s_user.update(root_residual(probe_for(pair.local, user.skeleton, roles), user).summary())
+        s_av.update(root_residual(probe_for(pair.remote, avatar.skeleton, roles),
+                                  avatar).summary())
     if timing_ms is not None:
         t = M.timing_summary(timing_ms)
         s_av["adapter_ms_median"], s_av["adapter_ms_p99"] = t["median_ms"], t["p99_ms"]

@@ -27,9 +27,10 @@ def test_identity_pair_on_cmu_walk_gives_equal_metrics(cmu_dir):
     m.root_pos[:, 0] += 2.0  # walk through the office, past the chairs
     office = load_pair(pair_dir("office"))
     pair = SimpleNamespace(local=office.local, remote=office.local)
-    ev = evaluate(m, m, pair, roles_for(m.skeleton), timing_ms=np.full(len(m), 2.0))
+    ev = evaluate(m, m, pair, roles_for(m.skeleton), timing_ms=np.full(len(m), 2.0),
+                  physics=True)
     user, avatar = ev.summary["user"], ev.summary["avatar"]
-    for k in REQUIRED:
+    for k in (*REQUIRED, "root_force_median", "room_exit_frames"):
         assert avatar[k] == user[k], k
     assert avatar["contact_precision"] == 1.0 and avatar["contact_recall"] == 1.0
     assert avatar["step_length_ratio"] == 1.0 and avatar["adapter_ms_median"] == 2.0

@@ -182,3 +182,24 @@ def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel):
                str(tmp_path / "user.bvh"), "--pair", str(tmp_path / "pair"), "--width", "64",
                "--height", "48", "--out", str(tmp_path / "cli.png"), "--sheet", "2"])
     assert rc == 0 and imageio.imread(tmp_path / "cli.png").shape == (48, 2 * 2 * 64, 3)
+
+
+def test_root_residual_known_answers(skel):
+    from bench.physics import root_residual
+
+    probe = Probe(scene(), skel, roles_for(skel))
+    F, fps = 20, 30.0
+    t = np.arange(F) / fps
+    root = np.tile([0.0, 0.0, 4.0], (F, 1))
+    hover = root_residual(probe, Motion(skel, fps, root, identity(skel, F)))
+    assert hover.summary()["root_force_median"] == pytest.approx(9.81, abs=1e-6)
+    assert 40 < hover.mass < 120
+    ballistic = root.copy()
+    ballistic[:, 0] = 0.7 * t
+    ballistic[:, 2] -= 0.5 * 9.81 * t**2
+    res = root_residual(probe, Motion(skel, fps, ballistic, identity(skel, F)))
+    assert res.summary()["root_force_p95"] < 1e-6  # free fall needs no external force
+    stand = np.tile([0.0, 0.0, SOLE_BELOW_ROOT - 0.002], (F, 1))
+    res = root_residual(probe, Motion(skel, fps, stand, identity(skel, F)))
+    assert res.summary()["root_force_p95"] < 1e-6  # both feet on the floor carry the weight
+    assert res.summary()["root_torque_median"] < 1e-6
