@@ -397,8 +397,17 @@ class Adapter:
         t4 = time.perf_counter()
         times["limbs"] = 1e3 * (t4 - t3)
 
-        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
+        # beyond the paper (keep_effector_orientation): hands and feet keep the world
+        # orientation they have in M_init (the user's, yaw-rotated) instead of their local
+        # rotation, so a sole flat on the floor stays flat when the IK bends the shin
         fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
+        if cfg.keep_effector_orientation:
+            for e in self.effectors:
+                p = int(P[e])
+                self._Rl[e] = self._Rw[p].T @ (Rz @ self._Rw_user[e])
+            fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
+
+        # --- 8 refinement: lift penetrating hand/foot tips by rotating the end effector
         if cfg.refine:
             self._refine(flags)
         t5 = time.perf_counter()

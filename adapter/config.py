@@ -97,6 +97,10 @@ class AdapterConfig:
     # lambda_keep_spine (1 - max w_hand) |x_S|^2; both vanish at contact (w = 1). False = paper.
     keep_user_pose: bool = True
     lambda_keep_spine: float = 0.1
+    # Beyond the paper: hands and feet keep their world orientation from M_init (the user's,
+    # yaw-rotated) rather than their local rotation, which tilts the sole with the shin when the
+    # leg IK bends it (heels 1-3 cm into the floor in the office demo). False = paper.
+    keep_effector_orientation: bool = True
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0

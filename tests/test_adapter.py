@@ -484,3 +484,20 @@ def test_hand_leaving_table_does_not_snap(skel) -> None:
 
     assert max_step(AdapterConfig()) < user_step + 0.002
     assert max_step(AdapterConfig(keep_user_pose=False)) > user_step + 0.01  # the paper's snap
+
+
+def test_feet_keep_user_orientation_in_a_scaled_room(walk: Motion) -> None:
+    """keep_effector_orientation: the toe tip keeps the user's height above the floor."""
+    roles = roles_for(walk.skeleton)
+    pair = make_pair({}, room_scale=1.15)
+    keep = Adapter(pair, walk.skeleton, roles, AdapterConfig(refine=False))
+    paper = Adapter(pair, walk.skeleton, roles,
+                    AdapterConfig(refine=False, keep_effector_orientation=False))
+    tu = _hand_tip(keep, walk, 2)[:, 2] - walk.positions()[:, roles.foot[0], 2]
+    err = {}
+    for name, ad in (("keep", keep), ("paper", paper)):
+        av = ad.run(walk)
+        ta = _hand_tip(ad, av, 2)[:, 2] - _positions(av)[:, roles.foot[0], 2]
+        err[name] = np.abs(ta - tu)
+    assert err["keep"].max() < 0.005  # tip below the ankle as the user's (blend lag only)
+    assert err["paper"].max() > 0.01  # the local rotation tilts the sole with the shin
