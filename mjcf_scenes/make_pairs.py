@@ -223,14 +223,15 @@ def lounge() -> tuple[str, str]:
 
 
 CORRIDOR_LOCAL = {"width": 3.6, "a": (4.0, 0.9), "b": (4.0, -0.9)}
-CORRIDOR_REMOTE = {"width": 2.8, "a": (4.0, 1.1), "b": (4.0, 0.05)}
+CORRIDOR_REMOTE = {"width": 3.0, "a": (4.0, 1.2), "b": (4.0, 0.05)}
 CORRIDOR_WALL_X = (0.0, 2.0, 6.0, 8.0)
 
 
 def corridor() -> tuple[str, str]:
     """Corridor 8 x 3.6 m with two 0.6 x 0.6 x 1.0 m cabinets at x = 4 leaving a 1.2 m gap on
-    the axis. The remote corridor is narrower (2.8 m); one cabinet stands against the wall and
-    the other on the axis, so the gap (0.45 m) is 0.57 m off the axis: a floor TPS follows it,
+    the axis. The remote corridor is narrower (3.0 m); one cabinet stands against the wall and
+    the other near the axis, so the gap (0.55 m, wide enough for a walking body) is 0.63 m off
+    the axis: a floor TPS follows it,
     a least-squares affine map cannot and runs the straight path into cabinet_b (paper Fig. 13).
     Floor control points: walls at x = 0, 2, 6, 8 (corners and two wall points per side), the
     middles of the corridor's ends and the cabinets' footprint corners."""
