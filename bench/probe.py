@@ -269,18 +269,77 @@ class Probe:
         covered = key_dist[s:s + len(Q)][:, keys][:, :, cols] < self._margin
         cand = (gap < dm) & ~covered
         frames = np.nonzero(cand.any(axis=(1, 2)))[0]
-        g_ids = self.avatar.geom_ids
+        g_ids = self.avatar.geom_ids.tolist()
+        keys, cols, kl, furn = keys.tolist(), cols.tolist(), kl.tolist(), furn.tolist()
+        gdist, kin = mujoco.mj_geomDistance, mujoco.mj_kinematics
+        qpos, qs = d.qpos, self._qs
         for t in frames:
-            d.qpos[self._qs] = Q[t]
-            mujoco.mj_kinematics(m, d)
-            for i, j in zip(*np.nonzero(cand[t]), strict=True):
-                dist = mujoco.mj_geomDistance(m, d, int(g_ids[kl[i]]), int(furn[j]), dm, None)
-                row = key_dist[s + t, keys[i]]
-                if dist < row[cols[j]]:
-                    row[cols[j]] = dist
+            qpos[qs] = Q[t]
+            kin(m, d)
+            ii, jj = np.nonzero(cand[t])
+            order = np.argsort(gap[t, ii, jj])  # nearest first: later pairs often skip
+            rows = key_dist[s + t]
+            for i, j, lb in zip(ii[order].tolist(), jj[order].tolist(),
+                                gap[t, ii, jj][order].tolist(), strict=True):
+                k, c = keys[i], cols[j]
+                if lb >= rows[k, c]:  # this pair cannot beat the best distance found so far
+                    continue
+                dist = gdist(m, d, g_ids[kl[i]], furn[j], dm, None)
+                if dist < rows[k, c]:
+                    rows[k, c] = dist
 
 
 def probe_motion(scene: Any, motion: Motion, roles: Roles,
                  config: ProbeConfig | None = None) -> ProbeResult:
     """One-shot: build a Probe for ``scene`` and measure ``motion`` in it."""
     return Probe(scene, motion.skeleton, roles, config).measure_motion(motion)
+
+
+def _throughput(argv: list[str] | None = None) -> int:
+    """``python -m bench.probe [CLIP.bvh] [PAIR]``: probe frames/s and metric cost per frame."""
+    import argparse
+    import time
+
+    from adapter.roles import roles_for
+
+    from .evaluate import evaluate
+    from .pipeline import default_clip, load_clip, load_pair_arg
+
+    ap = argparse.ArgumentParser(prog="python -m bench.probe", description=_throughput.__doc__)
+    ap.add_argument("motion", nargs="?", default="default")
+    ap.add_argument("pair", nargs="?", default="office")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    if args.motion == "default":
+        clip, pair = default_clip()
+    else:
+        clip, pair = load_clip(args.motion), load_pair_arg(args.pair)
+    m = clip.motion
+    roles = roles_for(m.skeleton)
+    for side, sc in (("local", pair.local), ("remote", pair.remote)):
+        t0 = time.perf_counter()
+        probe = Probe(sc, m.skeleton, roles)
+        build = time.perf_counter() - t0
+        best = min(_timed(probe.measure_motion, m) for _ in range(args.repeat))
+        print(f"{side}: {len(m) / best:,.0f} frames/s ({len(m)} frames, "
+              f"{probe.model.ngeom} geoms, model build {build * 1e3:.0f} ms)")
+    evaluate(m, m, pair, roles, labels=clip.labels)  # warm the probe cache
+    t_eval = min(_timed(evaluate, m, m, pair, roles, labels=clip.labels)
+                 for _ in range(args.repeat))
+    t_probe = sum(min(_timed(Probe(sc, m.skeleton, roles).measure_motion, m)
+                      for _ in range(args.repeat)) for sc in (pair.local, pair.remote))
+    print(f"evaluate: {t_eval / len(m) * 1e6:.1f} us/frame total, of which metrics "
+          f"{(t_eval - t_probe) / len(m) * 1e6:.1f} us/frame (probes excluded)")
+    return 0
+
+
+def _timed(fn: Any, *a: Any, **kw: Any) -> float:
+    import time
+
+    t0 = time.perf_counter()
+    fn(*a, **kw)
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_throughput())
