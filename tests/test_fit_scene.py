@@ -1,0 +1,145 @@
+"""Fitted local scenes: furniture under real (and generated) contacts, no penetration,
+obstacles at their clearance, a loadable pair."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adapter.skeleton import end_site_positions, fk
+from bench.fit_scene import FitConfig, fit_clip, fit_scene, glitches, write_pair
+from bench.labels import PELVIS_SEAT_CLEARANCE, read_labels
+from mjcf_scenes.loader import load_pair
+
+
+def _points(motion):
+    pos, rot = fk(motion.skeleton, motion.root_pos, motion.rotations)
+    ends = end_site_positions(motion.skeleton, rot, pos)
+    return pos, np.concatenate([pos] + [e[:, None] for e in ends.values()], axis=1)
+
+
+def _check_fitted(res, pair_dir, clearance=0.35):
+    """No penetration > 1 cm, contacts on their surface within 2 cm, obstacles at clearance."""
+    pair = load_pair(pair_dir)
+    scene = pair.local
+    assert set(scene.objects) == {o.name for o in res.objects}
+    pos, pts = _points(res.motion)
+    F, N, _ = pts.shape
+    ok = res.checked
+    for name, obj in scene.objects.items():
+        d = obj.signed_distance(pts[ok].reshape(-1, 3))
+        assert d.min() > -0.01, (name, d.min())
+    from adapter.roles import roles_for
+
+    roles = roles_for(res.motion.skeleton)
+    sk = res.motion.skeleton
+    p_all, r_all = fk(sk, res.motion.root_pos, res.motion.rotations)
+    ends_all = end_site_positions(sk, r_all, p_all)
+    for c in res.contacts:
+        obj = scene.objects[c.obj]
+        fr = np.arange(c.start, c.end + 1)
+        if c.kind == "seat":
+            dz = pos[fr, roles.root, 2] - obj.seat_z - PELVIS_SEAT_CLEARANCE
+            assert abs(np.median(dz)) < 0.02
+        elif c.kind == "hand":
+            j = roles.hand[0 if c.joint == "lhand" else 1]
+            assert np.median(np.abs(obj.signed_distance(pos[fr, j]))) < 0.02
+        else:
+            s = 0 if c.joint == "lfoot" else 1
+            foot = [roles.foot[s]] + ([roles.toe[s]] if roles.toe else [])
+            P = [pos[fr][:, foot]]
+            e = ends_all.get(roles.foot[s])
+            if e is not None:
+                P.append(e[fr][:, None])
+            P = np.concatenate(P, axis=1)  # (frames, K, 3) foot points
+            low = obj.signed_distance(P.reshape(-1, 3)).reshape(P.shape[:2]).min(axis=1)
+            assert np.median(low) < 0.02 and low.min() > -0.01, (c, low.min())
+    obstacles = [n for n in scene.objects if n.startswith("obstacle")]
+    root = pos[:, roles.root].copy()
+    root[:, 2] = 0.5
+    for n in obstacles:
+        d = scene.objects[n].signed_distance(root)
+        assert abs(d.min() - clearance) < 0.005, (n, d.min())
+        assert scene.objects[n].signed_distance(pts[ok].reshape(-1, 3)).min() > 0.02
+    # remote: same objects and control points, room 10 % larger
+    ext_l = np.ptp(scene.room, axis=0)
+    ext_r = np.ptp(pair.remote.room, axis=0)
+    assert np.allclose(ext_r, 1.1 * ext_l, atol=1e-3)
+    for n in scene.objects:
+        S, T = pair.control_point_pairs(n)
+        assert len(S) >= 6 and S.shape == T.shape
+    return pair, obstacles
+
+
+@pytest.mark.parametrize("clip,expect", [("08_01", "walk"), ("09_01", "walk"),
+                                         ("03_02", "step"), ("13_10", "reach")])
+def test_fitted_scene_real_clip(cmu_dir, tmp_path, clip, expect):
+    res = fit_clip(cmu_dir / f"{clip}.bvh", tmp_path / clip / "local.xml")
+    pair, obstacles = _check_fitted(res, tmp_path / clip)
+    boxes = [o for o in res.objects if o.kind == "box"]
+    if expect == "walk":
+        assert len(obstacles) == 2 and not boxes  # no false raised surface on a flat walk
+    if expect == "step":  # 03_02 steps onto surfaces ~0.15-0.3 m high (README)
+        assert boxes and all(0.12 < b.top_z < 0.32 for b in boxes)
+        assert any(c.kind == "foot" for c in res.contacts)
+    if expect == "reach":  # 13_10 reaches overhead: no table at hand height
+        assert not any(o.kind == "table" for o in res.objects)
+    # the grounded clip and its labels were written beside the scene
+    from adapter.bvh import read_bvh
+
+    user = read_bvh(tmp_path / clip / "user.bvh")
+    assert np.abs(user.positions() - res.motion.positions()).max() < 1e-3
+    labels = read_labels(tmp_path / clip / "user.labels.csv")
+    assert len(labels) == len(res.motion)
+    # floor: the lowest stance is on the floor (foot points ~2 cm above z = 0)
+    assert abs(res.floor_shift) < 0.08
+
+
+def test_fit_generated_clip_recovers_the_chair(tmp_path):
+    """A generated sit + foot on a seat: the fit finds the seat height and a raised foot."""
+    from bench.motion_gen import generate, parse_script
+    from mjcf_scenes.loader import pair_dir
+
+    office = load_pair(pair_dir("office"))
+    script = parse_script({"start": {"pos": [0.45, 1.9], "heading_deg": 0}, "action": [
+        {"type": "sit", "object": "chair_1", "hold": 1.5}, {"type": "stand"},
+        {"type": "foot_on_seat", "object": "chair_2", "hold": 1.5}]})
+    m, _ = generate(office.local, script)
+    res = fit_scene(m)
+    assert abs(res.floor_shift) < 0.005  # generated clips are grounded already
+    chairs = [o for o in res.objects if o.kind == "chair"]
+    assert len(chairs) == 1
+    assert chairs[0].geoms[0].pos[2] + chairs[0].geoms[0].half[2] == pytest.approx(0.45, abs=0.02)
+    assert np.linalg.norm(chairs[0].center - office.local.objects["chair_1"].seat_center[:2]) < 0.15
+    boxes = [o for o in res.objects if o.kind == "box"]
+    assert len(boxes) == 1 and boxes[0].top_z == pytest.approx(0.45, abs=0.02)
+    write_pair(res, tmp_path / "gen" / "local.xml")
+    _check_fitted(res, tmp_path / "gen")
+
+
+def test_glitch_frames_detected():
+    from bench.motion_gen import default_clip
+
+    m, _, _ = default_clip()
+    lead, mask = glitches(m)
+    assert lead == 0 and not mask.any()  # a smooth clip has none
+    bad = m.slice(0, 200)
+    bad.root_pos = bad.root_pos.copy()
+    for k in range(3):  # a blend-in: the first three frames jump 0.3 m each
+        bad.root_pos[k, 0] += 0.3 * (3 - k)
+    bad.root_pos[100, 2] += 0.2  # one frame off by 0.2 m: jumps 99->100 and 100->101
+    lead, mask = glitches(bad)
+    assert lead == 3 and len(mask) == 197
+    assert mask[97 - 3:103 - 3].all() and mask.sum() == 6
+
+
+def test_cli_fit_scene_clearance(cmu_dir, tmp_path):
+    from bench.cli import main
+
+    out = tmp_path / "p" / "local.xml"
+    assert main(["fit-scene", "--motion", str(cmu_dir / "08_01.bvh"), "--out", str(out),
+                 "--clearance", "0.5"]) == 0
+    res = fit_clip(cmu_dir / "08_01.bvh", tmp_path / "q" / "local.xml", FitConfig(clearance=0.5))
+    _check_fitted(res, tmp_path / "p", clearance=0.5)
+    assert main(["fit-scene", "--motion", str(cmu_dir / "08_01.bvh"), "--out",
+                 str(tmp_path / "x.txt")]) == 2
