@@ -17,8 +17,10 @@ Blending is defined per second: the previous frame's weight is blend_prev ** (bl
 the current frame and is not blended, so rigidly moved rooms reproduce the user exactly.
 
 Streaming faults (None, NaN, a root jump over ``teleport_distance``) never raise: the last good
-avatar pose is held and flagged ("missing", "nan_input", "teleport", "held"); the next good frame
-recovers. Nothing here imports MuJoCo or allocates large arrays per frame.
+avatar pose is held and flagged ("missing", "nan_input", "bad_quaternion", "bad_shape",
+"teleport", plus "held"); the next good frame recovers. Other flags: "no_heading" (pelvis facing
+up or down: last heading kept), "refined_<effector>" (Sec. 8 lift applied).
+Nothing here imports MuJoCo or allocates large arrays per frame.
 """
 
 from __future__ import annotations
@@ -217,7 +219,7 @@ class Adapter:
         if not (np.isfinite(root).all() and np.isfinite(rots).all()):
             return "nan_input"
         if np.any(np.abs(np.linalg.norm(rots, axis=1) - 1.0) > 0.1):
-            return "nan_input"  # not unit quaternions: corrupt data
+            return "bad_quaternion"  # far from unit norm: corrupt data
         last = self._last_user_root
         if last is not None and np.linalg.norm(root - last) > self.config.teleport_distance:
             cand = self._teleport_candidate

@@ -501,3 +501,42 @@ def test_feet_keep_user_orientation_in_a_scaled_room(walk: Motion) -> None:
         err[name] = np.abs(ta - tu)
     assert err["keep"].max() < 0.005  # tip below the ankle as the user's (blend lag only)
     assert err["paper"].max() > 0.01  # the local rotation tilts the sole with the shin
+
+
+# ---------------------------------------------------------------- shipped pair, generated clip
+@pytest.fixture(scope="module")
+def office_clip():
+    from bench.pipeline import default_clip
+
+    return default_clip()
+
+
+def test_generated_office_clip_identity_and_contacts(office_clip) -> None:
+    clip, pair = office_clip
+    m, labels = clip.motion, clip.labels
+    roles = roles_for(m.skeleton)
+    same = SpacePair("same", pair.path, pair.local, pair.local)
+    assert np.abs(_positions(Adapter(same, m.skeleton, roles).run(m)) - _positions(m)).max() < 1e-3
+    avatar = Adapter(pair, m.skeleton, roles).run(m)
+    pu, pa = _positions(m), _positions(avatar)
+    checked = 0
+    for name in pair.object_names:
+        lo, ro = pair.local.objects[name], pair.remote.objects[name]
+        seated = labels.in_contact("root", name)
+        if seated.sum() and lo.seat_z is not None:
+            user = m.root_pos[seated, 2] - lo.seat_z
+            av = avatar.root_pos[seated, 2] - ro.seat_z
+            assert np.abs(av - user).max() < 0.03, name
+            below = avatar.root_pos[seated].copy()
+            below[:, 2] = ro.seat_z - 0.01
+            assert np.all(ro.signed_distance(below) < 0), name  # over the remote seat
+            checked += 1
+        for k, hand in ((1, roles.hand[0]), (2, roles.hand[1])):
+            on = labels.in_contact(("lhand", "rhand")[k - 1], name)
+            if on.sum() and lo.is_table:
+                user = pu[on, hand, 2] - lo.top_z
+                av = pa[on, hand, 2] - ro.top_z
+                assert np.abs(av - user).max() < 0.02, name
+                checked += 1
+    assert checked >= 2
+    assert np.linalg.norm(np.diff(pa, axis=0), axis=2).max() < 0.05  # no jumps at 120 fps
