@@ -4,7 +4,12 @@ One MuJoCo body per skeleton joint (free joint at the root, ball joints elsewher
 joint's rest offset, so the MuJoCo body frames are exactly the frames of ``adapter.skeleton.fk``
 and ``qpos`` is the flat concatenation ``[root_pos (3), rotations (J, 4) wxyz]`` (MuJoCo's
 quaternions are wxyz too). Collision shapes: capsules along the bones with human-like radii,
-box feet with a toe part, spheres for hands and head. Avatar self-collision is off (contype 2,
+box feet with a toe part, a sphere for the head and a thin capsule for each hand. Size
+conventions shared with the motion generator and the clip grounding (bench/sanity.py): the toe
+tip (End Site or toe joint) lies 2 cm above the sole, and a hand resting on a surface has its
+wrist joint ~1.2 cm above it, so the hand is a capsule of radius 1.8 cm from the wrist towards
+the fingers (a 4.5 cm sphere there would sit 3 cm deep in every table it touches). Avatar
+self-collision is off (contype 2,
 conaffinity 1: avatar geoms meet scene geoms, which have the default contype 1, never each
 other); avatar vs floor and vs furniture is on. Key-joint geoms (pelvis, hands, feet) carry a
 collision margin so that ``mj_collision`` also reports them when they are *near* a surface.
@@ -48,14 +53,16 @@ class BodyShape:
     clavicle: float = 0.05
     neck: float = 0.05
     head: float = 0.10
-    hand: float = 0.045
+    hand: float = 0.018  # hand capsule radius
+    hand_length: float = 0.08  # wrist -> fingers
     foot_half_width: float = 0.045
     foot_height: float = 0.07
     toe_height: float = 0.04
     heel: float = 0.05  # foot box reaches this far behind the ankle
     toe_fraction: float = 0.8  # share of ankle->toe-joint length covered by the main foot box
     toe_extra: float = 0.04  # toe box reaches this far beyond the toe joint / end site
-    ankle_height: float = 0.07  # sole at least this far below the ankle joint
+    toe_clearance: float = 0.02  # sole this far below the toe tip (toe centre line)
+    ankle_height: float = 0.07  # fallback sole depth below the ankle when the toe tip is high
     density: float = 700.0  # kg/m^3: ~70 kg for an adult-sized skeleton (mass only for physics)
     key_margin: float = 0.03  # contacts reported within this distance for key-joint geoms
     min_bone: float = 1e-3  # bones shorter than this get no capsule
@@ -162,7 +169,9 @@ def _foot_geoms(skel: Skeleton, foot: int, toe: int | None, shape: BodyShape
     if length < 0.03:  # toe straight below the ankle: assume a forward of -y (z-up BVH import)
         horiz, length = np.array([0.0, -0.15, 0.0]), 0.15
     f = horiz / length
-    sole = min(float(tip[2]), -shape.ankle_height)
+    sole = float(tip[2]) - shape.toe_clearance
+    if sole > -0.03:  # toe tip about level with the ankle: not a usable sole reference
+        sole = -shape.ankle_height
     quat = _yaw_quat(f)
     split = shape.toe_fraction * length
     main_len = split + shape.heel
@@ -181,7 +190,8 @@ def _foot_geoms(skel: Skeleton, foot: int, toe: int | None, shape: BodyShape
     return out
 
 
-def _hand_center(skel: Skeleton, hand: int, shape: BodyShape) -> np.ndarray:
+def _hand_tip(skel: Skeleton, hand: int, shape: BodyShape) -> np.ndarray:
+    """End of the hand capsule in the hand's frame: ``hand_length`` towards the fingers."""
     kids = skel.children(hand)
     if kids:
         d = np.mean([skel.offsets[c] for c in kids], axis=0)
@@ -190,7 +200,7 @@ def _hand_center(skel: Skeleton, hand: int, shape: BodyShape) -> np.ndarray:
     else:
         d = skel.offsets[hand]
     n = float(np.linalg.norm(d))
-    return d / n * min(0.06, max(n, 1e-9)) if n > 1e-6 else np.zeros(3)
+    return d / n * shape.hand_length if n > 1e-6 else np.array([0.0, 0.0, -shape.hand_length])
 
 
 def _head_center(skel: Skeleton, head: int, shape: BodyShape) -> np.ndarray:
@@ -257,8 +267,9 @@ def build_avatar_model(scene: Any, skeleton: Skeleton, roles: Roles,
         geoms.append((int(skel.parents[j]), dict(type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                                                  fromto=[0, 0, 0, *off.tolist()], size=[r, 0, 0])))
     for side in (0, 1):
-        geoms.append((roles.hand[side], dict(type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                                             pos=_hand_center(skel, roles.hand[side], shape),
+        tip = _hand_tip(skel, roles.hand[side], shape)
+        geoms.append((roles.hand[side], dict(type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                                             fromto=[0, 0, 0, *tip.tolist()],
                                              size=[shape.hand, 0, 0])))
         toe = roles.toe[side] if roles.toe is not None else None
         foot_created.append([len(geoms), len(geoms) + 1])

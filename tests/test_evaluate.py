@@ -10,6 +10,7 @@ from test_probe import SOLE_BELOW_ROOT, humanoid, identity, scene
 
 from adapter.roles import roles_for
 from adapter.skeleton import Motion, fk
+from bench.avatar_model import BodyShape
 from bench.errors import BenchError
 from bench.evaluate import evaluate
 
@@ -41,16 +42,16 @@ def test_identity_pair_on_cmu_walk_gives_equal_metrics(cmu_dir):
 
 @pytest.fixture(scope="module")
 def hand_on_table():
-    """A standing humanoid whose left hand rests on a table top (sphere 5 mm above it)."""
+    """A standing humanoid whose left hand rests on a table top (capsule 5 mm above it)."""
     skel = humanoid()
     root = np.array([0.0, 0.0, SOLE_BELOW_ROOT])
     pos, _ = fk(skel, root, identity(skel))
-    hand = pos[skel.index("lHand")] + np.array([0.06, 0, 0])
-    top = hand[2] - 0.045 - 0.005
+    hand = pos[skel.index("lHand")] + np.array([0.065, 0, 0])  # under the hand, not the wrist
+    top = hand[2] - BodyShape().hand - 0.005
 
     def table(x: float) -> str:
         return (f'<body name="table" pos="{x} 0 {top / 2}"><geom type="box" '
-                f'size="0.2 0.3 {top / 2}"/></body>')
+                f'size="0.02 0.3 {top / 2}"/></body>')
 
     F = 30
     motion = Motion(skel, 30.0, np.tile(root, (F, 1)), identity(skel, F))
@@ -66,6 +67,7 @@ def test_contact_kept_and_lost(hand_on_table):
     ev = evaluate(motion, motion, kept, roles, labels=labels)
     assert ev.summary["user"]["contact_recall"] == 1.0  # labels agree with geometry
     assert ev.summary["user"]["contact_error_mean_m"] == pytest.approx(0.005, abs=1e-3)
+    assert ev.summary["user"]["penetration_furniture_max_m"] == 0.0
     assert ev.summary["avatar"]["contact_recall"] == 1.0
     assert ev.summary["avatar"]["contact_precision"] == 1.0
     assert set(ev.per_frame["avatar_contact_lhand"]) == {"table"}

@@ -32,7 +32,7 @@ for s, x in (("l", 1.0), ("r", -1.0)):
         (f"{s}Shin", f"{s}Thigh", (0, 0, -0.42)),
         (f"{s}Foot", f"{s}Shin", (0, 0, -0.42)),
     ]
-SOLE_BELOW_ROOT = 0.03 + 0.05 + 0.42 + 0.42 + BodyShape().ankle_height  # 0.99 m
+SOLE_BELOW_ROOT = 0.03 + 0.05 + 0.42 + 0.42 + 0.04 + BodyShape().toe_clearance  # 0.98 m
 FOREARM = 0.25
 
 
@@ -91,8 +91,8 @@ def test_forearm_capsule_three_cm_into_table(skel):
     forearm_geom = np.nonzero(geoms == skel.index("lForeArm"))[0]
     assert fr.depth[forearm_geom, 1].max() == pytest.approx(0.03, abs=1e-3)
     assert fr.depth[:, 1].max() == pytest.approx(0.03, abs=1e-3)
-    # hand sphere: centre 6 cm beyond the wrist, radius 4.5 cm; table edge at mid + 5 cm
-    hand_dist = (elbow[0] + FOREARM + 0.06 - BodyShape().hand) - (mid_x + 0.05)
+    # hand capsule starts at the wrist (radius 1.8 cm); table edge at mid + 5 cm
+    hand_dist = (elbow[0] + FOREARM - BodyShape().hand) - (mid_x + 0.05)
     assert fr.key_dist[1, 0] == pytest.approx(hand_dist, abs=1e-3)
     assert fr.key_dist[2, 0] > 0.5 - 1e-9  # right hand far away: capped at distmax
 
