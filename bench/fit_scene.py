@@ -42,7 +42,7 @@ class FitConfig:
     hand_speed: float = 0.1  # m/s
     min_hand_s: float = 0.5
     hand_z: tuple[float, float] = (0.45, 1.3)  # m, surface heights a hand can rest on
-    hand_reach_min: float = 0.2  # m, hand horizontally this far from its shoulder (not hanging)
+    hand_reach_min: float = 0.2  # m, hand this far ahead of the pelvis (not a hanging arm)
     sit_ratio: float = 0.7  # pelvis below this fraction of its standing height ...
     sit_speed: float = 0.3  # ... and slower than this (m/s) = sitting
     min_sit_s: float = 0.3
@@ -341,7 +341,7 @@ def _cluster(items: list, height_tol: float = 0.05, dist: float = 1.0) -> list[l
     return groups
 
 
-def glitches(motion: Motion, factor: float = 3.0, min_jump: float = 0.06
+def glitches(motion: Motion, factor: float = 3.0, min_jump: float = 0.1
              ) -> tuple[int, np.ndarray]:
     """Leading frames to drop and a mask (F,) of interior jump frames.
 
@@ -398,9 +398,16 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
         v = _speed(hp[:, None], fps)[:, 0]
         for a, b in _runs(v < cfg.hand_speed, max(1, int(round(cfg.min_hand_s * fps)))):
             z = float(np.median(hp[a:b + 1, 2]))
-            reach = np.median(np.linalg.norm(hp[a:b + 1, :2] - body.pos[a:b + 1, r.shoulder[s], :2],
-                                             axis=1))
-            if cfg.hand_z[0] <= z <= cfg.hand_z[1] and reach >= cfg.hand_reach_min:
+            # a hand resting on a surface is ahead of the pelvis (forward = left x up) or far
+            # to its side; a hanging arm is neither
+            hipv = body.pos[a:b + 1, r.hip[0], :2] - body.pos[a:b + 1, r.hip[1], :2]
+            fwd = np.stack([hipv[:, 1], -hipv[:, 0]], axis=1)
+            fwd /= np.linalg.norm(fwd, axis=1, keepdims=True)
+            rel = hp[a:b + 1, :2] - body.pos[a:b + 1, r.root, :2]
+            ahead = float(np.median(np.sum(rel * fwd, axis=1)))
+            side = float(np.median(np.abs(rel[:, 0] * fwd[:, 1] - rel[:, 1] * fwd[:, 0])))
+            if cfg.hand_z[0] <= z <= cfg.hand_z[1] and (ahead >= cfg.hand_reach_min
+                                                          or side >= 0.4):
                 contacts.append(Contact("hand", ("lhand", "rhand")[s], a, b,
                                         float(hp[a:b + 1, 2].min()), hp[a:b + 1, :2]))
     # sitting
@@ -456,7 +463,7 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                 f0, f1 = group[0].start, group[0].end
                 hipv = (body.pos[f0:f1 + 1, r.hip[0], :2] - body.pos[f0:f1 + 1, r.hip[1], :2]
                         ).mean(axis=0)
-                fwd = np.array([-hipv[1], hipv[0]])  # left x up -> forward
+                fwd = np.array([hipv[1], -hipv[0]])  # forward = left x up
                 yaw = float(np.arctan2(fwd[1], fwd[0]))
                 cen, lo, hi = _rect(pts, yaw, 0.0, min_size=0.42)
                 cen = cen - 0.04 * fwd / np.linalg.norm(fwd)

@@ -60,6 +60,8 @@ class Gait:
     height_drop: float  # m, pelvis lower than standing at full speed
     bob: float  # m, vertical bob amplitude at full speed
     ramp: float  # s, speed-up and slow-down time
+    swing_lag: float = 0.12  # fraction of the swing before (and after) the foot moves forward
+    rise: float = 0.3  # fraction of the swing to lift the foot (and to set it down)
 
     @property
     def speed(self) -> float:
@@ -67,7 +69,7 @@ class Gait:
 
 
 WALK = Gait(0.66, 1.9, 0.56, 0.10, 0.06, 0.30, 0.045, 0.012, 0.8)
-RUN = Gait(1.15, 2.8, 0.36, 0.16, 0.20, 0.45, 0.07, 0.02, 1.0)
+RUN = Gait(1.15, 2.8, 0.36, 0.16, 0.20, 0.45, 0.07, 0.02, 1.0, 0.05, 0.25)
 STEP_IN_PLACE = Gait(0.3, 1.8, 0.6, 0.10, 0.0, 0.0, 0.0, 0.0, 0.5)
 
 
@@ -345,10 +347,10 @@ class _Builder:
             for a, b, p0, p1, y0, y1 in swings[f]:
                 u = (tau - a) / (b - a)
                 m = (u >= 0) & (u < 1)
-                g = smooth5((u[m] - 0.12) / 0.76)
+                g = smooth5((u[m] - gait.swing_lag) / (1 - 2 * gait.swing_lag))
                 ankle[m, f, :2] = p0 + (p1 - p0) * g[:, None]
                 ankle[m, f, 2] = ANKLE_HEIGHT + gait.swing_height * (
-                    smooth5(u[m] / 0.3) * smooth5((1 - u[m]) / 0.3))
+                    smooth5(u[m] / gait.rise) * smooth5((1 - u[m]) / gait.rise))
                 foot_yaw[m, f] = y0 + (y1 - y0) * g
                 after = u >= 1
                 ankle[after, f] = (*p1, ANKLE_HEIGHT)
@@ -370,7 +372,10 @@ class _Builder:
         pts = [st.xy]
         stops = list(waypoints or []) + [goal]
         pre = None
-        if approach is not None:
+        if not waypoints and np.linalg.norm(goal - st.xy) < 0.05:
+            return st  # already there
+        far = np.linalg.norm(goal - st.xy) > 0.9
+        if approach is not None and (waypoints or far or (goal - st.xy) @ approach > 0.3):
             pre = goal - 0.6 * approach
             stops[-1:] = [pre, goal]
         for j, q in enumerate(stops):

@@ -96,14 +96,16 @@ def test_fitted_scene_real_clip(cmu_dir, tmp_path, clip, expect):
 
 
 def test_fit_generated_clip_recovers_the_chair(tmp_path):
-    """A generated sit + foot on a seat: the fit finds the seat height and a raised foot."""
+    """A generated sit, foot on a seat and lean on the table: the fit finds the seat height, a
+    raised foot and the table top."""
     from bench.motion_gen import generate, parse_script
     from mjcf_scenes.loader import pair_dir
 
     office = load_pair(pair_dir("office"))
     script = parse_script({"start": {"pos": [0.45, 1.9], "heading_deg": 0}, "action": [
         {"type": "sit", "object": "chair_1", "hold": 1.5}, {"type": "stand"},
-        {"type": "foot_on_seat", "object": "chair_2", "hold": 1.5}]})
+        {"type": "foot_on_seat", "object": "chair_2", "hold": 1.5},
+        {"type": "lean", "object": "table", "hold": 1.5}]})
     m, _ = generate(office.local, script)
     res = fit_scene(m)
     assert abs(res.floor_shift) < 0.005  # generated clips are grounded already
@@ -113,6 +115,10 @@ def test_fit_generated_clip_recovers_the_chair(tmp_path):
     assert np.linalg.norm(chairs[0].center - office.local.objects["chair_1"].seat_center[:2]) < 0.15
     boxes = [o for o in res.objects if o.kind == "box"]
     assert len(boxes) == 1 and boxes[0].top_z == pytest.approx(0.45, abs=0.02)
+    tables = [o for o in res.objects if o.kind == "table"]
+    assert len(tables) == 1 and tables[0].top_z == pytest.approx(0.74, abs=0.02)
+    assert {c.joint for c in res.contacts if c.kind == "hand"} == {"lhand", "rhand"}
+    assert res.checked.all()  # a generated clip has no jumps
     write_pair(res, tmp_path / "gen" / "local.xml")
     _check_fitted(res, tmp_path / "gen")
 

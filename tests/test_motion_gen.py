@@ -50,6 +50,10 @@ def _skate_ratio(height, pts, fps):
 
 
 def _check_feet(motion):
+    from bench.fit_scene import glitches
+
+    lead, jumps = glitches(motion)  # no joint moves > 0.1 m in one frame (12 m/s)
+    assert lead == 0 and not jumps.any()
     h, ankle, sole = _feet(motion)
     # skating on the ankle joint and on both sole points
     r_ankle, contact = _skate_ratio(h, ankle, motion.fps)
