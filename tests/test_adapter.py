@@ -540,3 +540,39 @@ def test_generated_office_clip_identity_and_contacts(office_clip) -> None:
                 checked += 1
     assert checked >= 2
     assert np.linalg.norm(np.diff(pa, axis=0), axis=2).max() < 0.05  # no jumps at 120 fps
+
+
+def test_diagnostics_shapes_and_energies_decrease(office_clip) -> None:
+    clip, pair = office_clip
+    m = clip.motion.slice(0, 1500, 3)
+    _, diags = Adapter(pair, m.skeleton, roles_for(m.skeleton)).run(m, return_diagnostics=True)
+    assert len(diags) == len(m)
+    for d in diags:
+        assert d.importance.shape == (5,) and d.targets_P.shape == d.targets_O.shape == (5, 3)
+        assert np.all((d.importance >= 0) & (d.importance <= 1))
+        for stage in ("root", "spine", "limbs"):
+            before, after = d.energy[stage]
+            assert after <= before + 1e-12, stage
+        assert d.time_ms_total >= sum(d.time_ms[s] for s in ("root", "spine", "limbs")) - 1e-9
+    assert {d.closest_object for d in diags} <= set(pair.object_names)
+    assert any(d.importance[0] > 0.9 for d in diags)  # the clip sits down
+
+
+def test_ablating_Ef_and_Eo_loses_feet_and_hand_targets(walk: Motion, skel) -> None:
+    roles = roles_for(walk.skeleton)
+    pair = make_pair({}, room_scale=1.15)
+
+    def foot_err(cfg: AdapterConfig) -> float:
+        av, diags = Adapter(pair, walk.skeleton, roles, cfg).run(walk, return_diagnostics=True)
+        tp = np.array([d.targets_P[3] for d in diags])
+        return float(np.median(np.linalg.norm(_positions(av)[:, roles.foot[0]] - tp, axis=1)))
+
+    assert foot_err(AdapterConfig()) < 0.005 < 0.02 < foot_err(AdapterConfig(use_Ef=False))
+    # a raised top: reachable only by bending the elbow, which only E_o asks for
+    _, roles, clip, pair, cfg, rh = _reach_setup(skel, drop=-0.1, push=0.0)
+
+    def hand_err(c: AdapterConfig) -> float:
+        av, diags = Adapter(pair, skel, roles, c).run(clip, return_diagnostics=True)
+        return float(np.linalg.norm(_positions(av)[-1, rh] - diags[-1].targets_O[2]))
+
+    assert hand_err(cfg) < 0.01 and hand_err(cfg.replace(use_Eo=False)) > 0.05
