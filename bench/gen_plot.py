@@ -32,12 +32,12 @@ def contact_sheet(motion: Motion, scene: Any, path: str | Path, labels: Any = No
     bones = _bones(motion)
     cols = min(n, 6)
     rows = 2 * int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.8 * rows))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.6 * rows), squeeze=False)
     for k, f in enumerate(frames):
         r, c = 2 * (k // cols), k % cols
         side, top = axes[r, c], axes[r + 1, c]
         P = pos[f]
-        h = P[0]
+        h = P[0]  # centre the views on the pelvis
         # side view in the body's sagittal plane: horizontal axis = distance along x
         for a, b in bones:
             side.plot(P[[a, b], 0], P[[a, b], 2], "k-", lw=1)
@@ -46,8 +46,7 @@ def contact_sheet(motion: Motion, scene: Any, path: str | Path, labels: Any = No
             fp = obj.footprint()
             fpc = np.vstack([fp, fp[:1]])
             top.fill(fpc[:, 0], fpc[:, 1], alpha=0.3)
-            top.text(fp[:, 0].mean(), fp[:, 1].mean(), name, fontsize=6)
-            lo, hi = obj.aabb
+            top.text(fp[:, 0].mean(), fp[:, 1].mean(), name, fontsize=6, clip_on=True)
             for g in obj.geoms:
                 glo, ghi = g.world_aabb
                 side.add_patch(plt.Rectangle((glo[0], glo[2]), ghi[0] - glo[0], ghi[2] - glo[2],
@@ -70,7 +69,7 @@ def contact_sheet(motion: Motion, scene: Any, path: str | Path, labels: Any = No
         side.set_ylabel("z (m)", fontsize=6)
         top.set_xlabel("x (m)", fontsize=6)
         top.set_ylabel("y (m)", fontsize=6)
-    fig.tight_layout()
+    fig.tight_layout(h_pad=2.0)
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return Path(path)
@@ -118,5 +117,5 @@ if __name__ == "__main__":
     from bench.motion_gen import default_clip
 
     m, lab, pair = default_clip()
-    print(contact_sheet(m, pair.local, "/tmp/gen_contact_sheet.png", lab, n=18))
+    print(contact_sheet(m, pair.local, "/tmp/gen_contact_sheet.png", lab, n=12))
     print(top_view(m, pair.local, "/tmp/gen_top_view.png"))

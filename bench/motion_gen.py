@@ -81,7 +81,7 @@ class GenConfig:
     stance_half_width: float = 0.09
     plan_clearance: float = 0.45  # footprints grown by this for path planning
     body_radius: float = 0.2  # the walking pelvis path keeps this from every footprint
-    turn_rate: float = 2.2  # rad/s, turning on the spot
+    turn_rate: float = 2.6  # rad/s, turning on the spot
     lateral_acc: float = 0.6  # m/s^2, walking slows in curves to keep v^2 kappa below this
     sit_time: float = 1.5
     seat_stand_dist: float = 0.45  # pelvis in front of the seat centre before sitting

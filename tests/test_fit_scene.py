@@ -72,7 +72,8 @@ def _check_fitted(res, pair_dir, clearance=0.35):
 
 
 @pytest.mark.parametrize("clip,expect", [("08_01", "walk"), ("09_01", "walk"),
-                                         ("03_02", "step"), ("13_10", "reach")])
+                                         ("03_02", "step"), ("13_10", "reach"),
+                                         ("75_17", "sit")])
 def test_fitted_scene_real_clip(cmu_dir, tmp_path, clip, expect):
     res = fit_clip(cmu_dir / f"{clip}.bvh", tmp_path / clip / "local.xml")
     pair, obstacles = _check_fitted(res, tmp_path / clip)
@@ -82,6 +83,10 @@ def test_fitted_scene_real_clip(cmu_dir, tmp_path, clip, expect):
     if expect == "step":  # 03_02 steps onto surfaces ~0.15-0.3 m high (README)
         assert boxes and all(0.12 < b.top_z < 0.32 for b in boxes)
         assert any(c.kind == "foot" for c in res.contacts)
+    if expect == "sit":  # 75_17 sits on a medium-height seat in place (pelvis ~0.37 m)
+        chairs = [o for o in res.objects if o.kind == "chair"]
+        assert len(chairs) == 1 and 0.2 < pair.local.objects[chairs[0].name].seat_z < 0.4
+        assert any(c.kind == "seat" and c.obj == chairs[0].name for c in res.contacts)
     if expect == "reach":  # 13_10 reaches overhead: no table at hand height
         assert not any(o.kind == "table" for o in res.objects)
     # the grounded clip and its labels were written beside the scene

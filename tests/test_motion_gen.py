@@ -127,7 +127,7 @@ def test_default_clip_labels_consistent(clip):
     assert seated.sum() > 200 and (labels.contact("root")[seated] == "chair_1").all()
     assert (labels.contact("lhand")[seated] == "chair_1").all()
     touch = labels.in_contact("rhand", "table")
-    assert touch.sum() > 0.8 * 1.5 * motion.fps  # the 1.5 s hold at least
+    assert touch.sum() > 1.2 * motion.fps  # the 1.2 s hold at least
     assert not labels.in_contact("lhand", "table").any()
     # the actions of the script, in order
     acts = [a for i, a in enumerate(labels.actions) if i == 0 or labels.actions[i - 1] != a]
