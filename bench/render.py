@@ -82,7 +82,7 @@ class ViewConfig:
     width: int = 640
     height: int = 480
     camera: str = "room"  # "room": fixed overview of the floor; "track": follows the root
-    azimuth: float = 120.0  # deg
+    azimuth: float | None = None  # deg; None: the room's long side across the picture
     elevation: float = -30.0  # deg
     track_distance: float = 3.5  # m
     show_cp: bool = False
@@ -123,14 +123,20 @@ class SceneView:
                     m.site_rgba[s, 3] = 0.0
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.cam.azimuth, self.cam.elevation = view.azimuth, view.elevation
         fg = avatar.floor_geom
         center = m.geom_pos[fg].copy() if m.geom_bodyid[fg] == 0 else np.zeros(3)
-        half = m.geom_size[fg, :2]
+        half = m.geom_size[fg, :2].copy()
         if not np.all(half > 0):  # infinite plane: frame a 6 x 6 m area
             half = np.array([3.0, 3.0])
-        self._room_lookat = np.array([center[0], center[1], 0.6])
-        self._room_distance = float(1.1 * np.hypot(*half) + 1.5)
+        long_x = half[0] >= half[1]
+        self.cam.azimuth = view.azimuth if view.azimuth is not None else (
+            90.0 + 20.0 if long_x else 20.0)
+        self.cam.elevation = view.elevation
+        # fit the long side into the horizontal field of view (fovy 45 deg by default)
+        half_fov_x = np.arctan(np.tan(np.radians(m.vis.global_.fovy) / 2) * view.width
+                               / view.height)
+        self._room_lookat = np.array([center[0], center[1], 0.5])
+        self._room_distance = float(1.05 * max(half) / np.tan(half_fov_x) + 0.8 * min(half))
         self._rgb = np.empty((view.height, view.width, 3), dtype=np.uint8)
         self._rect = mujoco.MjrRect(0, 0, view.width, view.height)
 
