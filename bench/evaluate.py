@@ -6,6 +6,23 @@ contact of key joint k with local object X at frame t (from ``labels``, else geo
 joint's geoms within 2 cm of X) is reproduced when the avatar's key joint k is within 2 cm of
 the remote object X at frame t. The user's own contact scores compare its geometric contacts
 with its labels (1.0 when labels and geometry agree; trivially 1.0 without labels).
+
+Summary keys of each block ("user": probed in the local room, "avatar": in the remote room):
+- penetration_furniture_max_m / _mean_m / _frac_1cm: deepest avatar geom inside any furniture
+  per frame (m); max, mean over all frames, share of frames deeper than 1 cm.
+- penetration_floor_max_m: max depth of the lowest body point below the floor (m);
+  penetrate_mm, float_mean_m: PhysDiff Penetrate (mm) and Float (m, 5 mm tolerance).
+- skate_mm (PhysDiff, mm per frame pair at the clip's fps), skate_ratio (share of ~33 ms
+  windows where a heel/toe sole point < 5 cm high moves > 0.5 m/s).
+- contact_precision / contact_recall / contact_frames / contact_error_mean_m: see above; the
+  error is |distance| to the paired object surface (m) or to the F_O targets when given.
+- locomotion_collision_frames: frames deeper than 1 cm in furniture while the user neither
+  penetrates nor touches any.
+- accel_mean (m/s^2), jerk_mean / jerk_max (m/s^3) over all joints; step_length_mean_m and
+  steps from speed-based footfalls; avatar: step_length_ratio = avatar / user.
+- room_exit_frames / room_exit_max_m: joints more than 1 cm outside the room polygon.
+- with timing_ms: adapter_ms_median / _p99; with physics=True: root_force_median / _p95
+  (N/kg) and root_torque_median (N m/kg), see bench.physics.
 """
 
 from __future__ import annotations
@@ -14,6 +31,7 @@ import hashlib
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -51,9 +69,17 @@ def _skeleton_key(skel: Skeleton) -> str:
 
 
 def _scene_key(scene: Any) -> str:
+    """Hash of the scene's MJCF text (a Scene's ``xml``, a file's content, or the text itself),
+    so a file rewritten in place (sweep variants) never reuses a stale probe."""
     xml = getattr(scene, "xml", None)
-    text = xml if isinstance(xml, str) else str(scene)
-    return hashlib.sha1((str(getattr(scene, "path", "")) + text).encode()).hexdigest()
+    if isinstance(xml, str):
+        text = str(getattr(scene, "path", "")) + xml
+    elif isinstance(scene, (str, Path)) and not str(scene).lstrip().startswith("<") \
+            and Path(scene).is_file():
+        text = str(Path(scene).resolve()) + Path(scene).read_text()
+    else:
+        text = str(scene)
+    return hashlib.sha1(text.encode()).hexdigest()
 
 
 def probe_for(scene: Any, skeleton: Skeleton, roles: Roles) -> Probe:

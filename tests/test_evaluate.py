@@ -92,3 +92,17 @@ def test_geometric_contacts_without_labels_and_bad_inputs(hand_on_table):
         evaluate(motion, motion, pair, roles_for(skel), labels=np.zeros((3, 5)))
     with pytest.raises(BenchError, match="frames"):
         evaluate(motion, motion.slice(0, 10), pair, roles_for(skel))
+
+
+def test_scene_file_rewritten_in_place_is_probed_again(tmp_path, hand_on_table):
+    skel, motion, table, hand = hand_on_table
+    path = tmp_path / "room.xml"
+    path.write_text(scene(table(hand[0])))
+    pair = SimpleNamespace(local=str(path), remote=str(path))
+    labels = np.full((len(motion), 5), "", dtype=object)
+    labels[:, 1] = "table"
+    ev = evaluate(motion, motion, pair, roles_for(skel), labels)
+    assert ev.summary["avatar"]["contact_recall"] == 1.0
+    path.write_text(scene(table(hand[0] + 1.0)))  # same path, table moved away
+    ev = evaluate(motion, motion, pair, roles_for(skel), labels)
+    assert ev.summary["avatar"]["contact_recall"] == 0.0
