@@ -44,7 +44,7 @@ from .kinematics import (
 )
 from .refine import lift_rotation, soft_lift, tip_depths
 from .skeleton import Frame, Motion, Skeleton
-from .solver import solve_stage
+from .solver import solve_limbs, solve_stage
 from .targets import (
     SceneDistances,
     clearance_targets,
@@ -129,11 +129,15 @@ class Adapter:
         self.leg_len = np.array([km.limb_length(r.hip[s], r.foot[s]) for s in (0, 1)])
         self.spine_vars = np.array([r.root, *r.spine], dtype=np.int64)
         # limbs in KEY_JOINTS order of their end effector: lhand, rhand, lfoot, rfoot
-        self.limbs = [np.array([r.shoulder[0], r.elbow[0]], dtype=np.int64),
-                      np.array([r.shoulder[1], r.elbow[1]], dtype=np.int64),
-                      np.array([r.hip[0], r.knee[0]], dtype=np.int64),
-                      np.array([r.hip[1], r.knee[1]], dtype=np.int64)]
+        self._limb_joints = np.array([[r.shoulder[0], r.elbow[0]], [r.shoulder[1], r.elbow[1]],
+                                      [r.hip[0], r.knee[0]], [r.hip[1], r.knee[1]]],
+                                     dtype=np.int64)
         self.effectors = [int(r.hand[0]), int(r.hand[1]), int(r.foot[0]), int(r.foot[1])]
+        self._effectors_arr = np.array(self.effectors, dtype=np.int64)
+        self._limb_targets = np.zeros((4, 2, 3))
+        self._limb_sw = np.zeros((4, 2))
+        self._limb_active = np.zeros(4, dtype=np.bool_)
+        self._limb_info = np.zeros((4, 3))
         tips = [km.tip_of(e) for e in self.effectors]
         self._has_tip = np.array([t is not None for t in tips])
         self._tip_owner = np.array([t[0] if t is not None else e
@@ -162,7 +166,7 @@ class Adapter:
         J = self.km.n_joints
         self._x_root = np.zeros(3)
         self._x_spine = np.zeros(3 * len(self.spine_vars))
-        self._x_limb = [np.zeros(6) for _ in self.limbs]
+        self._x_limb = np.zeros((4, 6))
         self._prev_corr_q = np.zeros((J, 4))
         self._prev_corr_q[:, 0] = 1.0
         self._prev_u = np.zeros(3)
@@ -234,8 +238,7 @@ class Adapter:
             self._has_prev = False
             self._x_root[:] = 0.0
             self._x_spine[:] = 0.0
-            for x in self._x_limb:
-                x[:] = 0.0
+            self._x_limb[:] = 0.0
         self._teleport_candidate = None
         self._teleport_count = 0
         self._last_user_root = root.copy()
@@ -364,36 +367,30 @@ class Adapter:
         times["spine"] = 1e3 * (t3 - t2)
 
         # --- 7.3 limbs: 10 E_o + 10 E_f + 1e-5 E_P, each limb on its two joints (Eq. 23-26)
-        e_before = e_after = 0.0
-        n_it = 0
         reg = math.sqrt(cfg.lambda_p_limb)
         fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
-        for k, (joints, eff) in enumerate(zip(self.limbs, self.effectors, strict=True)):
+        tgt, sw, active = self._limb_targets, self._limb_sw, self._limb_active
+        for k, eff in enumerate(self.effectors):
             w = omega[k + 1]
-            is_leg = k >= 2
+            tgt[k, 0] = tO[k + 1]
             wo = use_o * cfg.lambda_o_limb * w
-            if is_leg:
+            if k >= 2:
                 wf = cfg.lambda_f * (1.0 - w) if cfg.use_Ef else 0.0
-                t_keep = tP[k + 1]
+                tgt[k, 1] = tP[k + 1]
             else:
                 # beyond the paper (keep_user_pose): the arm's analogue of E_f, the hand where
                 # the placed user pose has it, weight (1 - omega): the paper's arm minimiser
                 # does not depend on omega (E_P = 1e-5 only), so the hand snaps back at omega 0
                 wf = cfg.lambda_f * (1.0 - w) if cfg.keep_user_pose else 0.0
-                t_keep = self._pos[eff].copy()
-            xl = self._x_limb[k]
-            if wo <= 0 and wf <= 0 and not (tmp > 0 and np.any(xl != 0)):
-                xl[:] = 0.0
-                continue
-            self._Rl_b[:] = self._Rl
-            solve_stage(P, O, anc, root1, self._Rl_b, joints, False,
-                        np.array([eff, eff], dtype=np.int64), np.stack([tO[k + 1], t_keep]),
-                        np.sqrt([wo, wf]), self._empty_i, self._empty_p, self._empty_v,
-                        self._empty_v, reg, tmp, xl.copy(), cfg.max_iter_limb, cfg.solver_tol,
-                        xl, self._Rl, self._pos, self._Rw, info)
-            n_it += int(info[0])
-            e_before += float(info[1])
-            e_after += float(info[2])
+                tgt[k, 1] = self._pos[eff]
+            sw[k, 0], sw[k, 1] = math.sqrt(wo), math.sqrt(wf)
+            active[k] = wo > 0 or wf > 0 or (tmp > 0 and bool(np.any(self._x_limb[k] != 0)))
+        linfo = self._limb_info
+        solve_limbs(P, O, anc, root1, self._Rl, self._limb_joints, self._effectors_arr, tgt, sw,
+                    active, reg, tmp, self._x_limb, self._x_limb.copy(), cfg.max_iter_limb,
+                    cfg.solver_tol, self._Rl_b, self._pos, self._Rw, linfo)
+        n_it = int(linfo[:, 0].sum())
+        e_before, e_after = float(linfo[:, 1].sum()), float(linfo[:, 2].sum())
         energy["limbs"] = (e_before, e_after)
         iters["limbs"] = n_it
         t4 = time.perf_counter()

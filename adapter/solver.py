@@ -217,3 +217,34 @@ def solve_stage(parents, offsets, anc, root0, Rl0, var_joints, use_trans,
     info[0] = it
     info[1] = e0
     info[2] = cost
+
+
+@njit(cache=True)
+def solve_limbs(parents, offsets, anc, root, Rl, joints, effectors, targets, sw, active,
+                reg_sw, tmp_sw, x, x_prev, max_iter, tol, Rl_b, pos, Rw, info):
+    """Sec. 7.3: the limbs one after the other (independent chains) in one compiled call.
+
+    joints (L, 2) the two joints above each end effector, effectors (L,), targets (L, 2, 3) and
+    square-root weights sw (L, 2) of its two point terms (E_o and E_f or the arm keep term),
+    x / x_prev (L, 6) warm starts (in/out) and previous solutions; limbs with active[k] False
+    are skipped (x[k] = 0). Rl (J, 3, 3) is updated in place; info (L, 3) per limb.
+    """
+    pt_joint = np.empty(2, dtype=np.int64)
+    e_i = np.zeros(0, dtype=np.int64)
+    e_p = np.zeros((0, 3))
+    e_v = np.zeros(0)
+    inf = np.zeros(3)
+    for k in range(joints.shape[0]):
+        if not active[k]:
+            x[k, :] = 0.0
+            info[k, :] = 0.0
+            continue
+        Rl_b[:, :, :] = Rl
+        pt_joint[0] = effectors[k]
+        pt_joint[1] = effectors[k]
+        xk = x[k].copy()
+        solve_stage(parents, offsets, anc, root, Rl_b, joints[k], False, pt_joint, targets[k],
+                    sw[k], e_i, e_p, e_v, e_v, reg_sw, tmp_sw, x_prev[k].copy(), max_iter, tol,
+                    xk, Rl, pos, Rw, inf)
+        x[k, :] = xk
+        info[k, :] = inf
