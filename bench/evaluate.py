@@ -138,7 +138,7 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
     sole_xy, sole_h = res.foot_points[..., :2], res.foot_point_height  # heel + toe, both feet
     furn = M.furniture_penetration(res.furniture_depth)
     sm = M.smoothness(res.joint_pos, motion.fps)
-    steps = M.step_lengths(foot_xy, foot_h, motion.fps)
+    steps = M.step_lengths(foot_xy, foot_h, motion.fps, res.joint_pos[:, roles.root, :2])
     cs = M.contact_scores(ref, test)
     exit_ = M.room_exit(res.joint_pos[..., :2], room) if room is not None else \
         {"frames": 0.0, "max_m": 0.0}

@@ -61,14 +61,27 @@ def foot_strikes(xy: np.ndarray, height: np.ndarray, fps: float,
     return sorted(out)
 
 
-def step_lengths(xy: np.ndarray, height: np.ndarray, fps: float) -> np.ndarray:
-    """Step lengths (m): horizontal distance between consecutive footfalls of alternating feet.
+def step_lengths(xy: np.ndarray, height: np.ndarray, fps: float,
+                 root_xy: np.ndarray | None = None) -> np.ndarray:
+    """Step lengths (m) between consecutive footfalls of alternating feet.
 
-    ``xy`` (F, n_feet, 2) foot positions; strike of foot a at t1 then of foot b != a at t2 gives
-    |xy[t2, b] - xy[t1, a]|.
+    ``xy`` (F, n_feet, 2) foot positions; a footfall of foot a at t1 then of foot b != a at t2
+    gives the step s = xy[t2, b] - xy[t1, a]. With ``root_xy`` (F, 2) the step is measured
+    along the direction of travel root_xy[t2] - root_xy[t1] (the usual step length, without the
+    step width); otherwise |s|.
     """
     strikes = foot_strikes(xy, height, fps)
     xy = np.asarray(xy, dtype=float)
-    steps = [np.linalg.norm(xy[t2, b] - xy[t1, a])
-             for (t1, a), (t2, b) in zip(strikes, strikes[1:], strict=False) if a != b]
+    steps = []
+    for (t1, a), (t2, b) in zip(strikes, strikes[1:], strict=False):
+        if a == b:
+            continue
+        s = xy[t2, b] - xy[t1, a]
+        if root_xy is not None:
+            travel = np.asarray(root_xy[t2], dtype=float) - np.asarray(root_xy[t1], dtype=float)
+            n = float(np.linalg.norm(travel))
+            if n > 1e-3:
+                steps.append(abs(float(s @ travel) / n))
+                continue
+        steps.append(float(np.linalg.norm(s)))
     return np.asarray(steps, dtype=float)

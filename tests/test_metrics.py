@@ -138,7 +138,9 @@ def test_step_length_from_footfalls():
     xy, h = walk_feet(0.7, fps)
     steps = M.step_lengths(xy, h, fps)
     assert len(steps) >= 4
-    np.testing.assert_allclose(steps, np.hypot(0.7, 0.2), atol=0.01)
+    np.testing.assert_allclose(steps, np.hypot(0.7, 0.2), atol=0.01)  # with the step width
+    along = M.step_lengths(xy, h, fps, root_xy=xy.mean(axis=1))
+    np.testing.assert_allclose(along, 0.7, atol=0.01)  # along the direction of travel
     assert M.skate_ratio(xy, h, fps) == 0.0  # planted feet do not slide
 
 
