@@ -576,3 +576,20 @@ def test_ablating_Ef_and_Eo_loses_feet_and_hand_targets(walk: Motion, skel) -> N
         return float(np.linalg.norm(_positions(av)[-1, rh] - diags[-1].targets_O[2]))
 
     assert hand_err(cfg) < 0.01 and hand_err(cfg.replace(use_Eo=False)) > 0.05
+
+
+def test_mixamo_skeleton_at_60_fps(office_clip) -> None:
+    """24-joint Mixamo rig (3 spine joints, toes) generated at 60 fps: exact identity, no jumps."""
+    from bench.motion_gen import generate
+    from bench.skeletons import mixamo_skeleton
+
+    _, pair = office_clip
+    m, _ = generate(pair.local, skeleton=mixamo_skeleton(), fps=60.0)
+    roles = roles_for(m.skeleton)
+    assert len(roles.spine) == 3 and roles.toe is not None
+    same = SpacePair("same", pair.path, pair.local, pair.local)
+    assert np.abs(_positions(Adapter(same, m.skeleton, roles).run(m)) - _positions(m)).max() < 1e-3
+    pa, pu = _positions(Adapter(pair, m.skeleton, roles).run(m)), _positions(m)
+    step_a = np.linalg.norm(np.diff(pa, axis=0), axis=2).max()
+    step_u = np.linalg.norm(np.diff(pu, axis=0), axis=2).max()
+    assert step_a < step_u + 0.01
