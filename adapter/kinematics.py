@@ -140,11 +140,9 @@ def fk_into(parents: np.ndarray, offsets: np.ndarray, root_pos: np.ndarray, Rl: 
 class KinematicModel:
     """Rest data of a skeleton cached for the hot path (arrays in numba-friendly dtypes).
 
-    ``ancestor[a, j]`` is True when joint a is j or one of its ancestors (a rotation of a moves j).
-    ``tip_offset[j]`` is the local offset of the tip used for contacts (Sec. 8): the farthest
-    End Site in joint j's subtree expressed as a chain is not rigid, so we use the farthest End
-    Site among j and its descendants, reached through j's own frame at rest (the subtree is held
-    at its current pose when j rotates; see ``tip_of``).
+    ``ancestor[a, j]`` is True when joint a is j or one of its ancestors (a rotation of a moves
+    j); ``rest_pos`` (J, 3) are the joint positions with identity rotations. Full-body FK in
+    numba costs ~1 us, so the solver recomputes it per evaluation instead of caching chains.
     """
 
     def __init__(self, skeleton: Skeleton) -> None:
