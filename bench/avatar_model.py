@@ -155,7 +155,10 @@ def _yaw_quat(v: np.ndarray) -> list[float]:
 
 def _foot_geoms(skel: Skeleton, foot: int, toe: int | None, shape: BodyShape
                 ) -> list[tuple[int, dict]]:
-    """(body joint, geom kwargs) of the foot box and toe box, sole at the toe tip's height."""
+    """(body joint, geom kwargs) of the foot box and toe box, the sole ``toe_clearance`` below
+    the lowest of toe joint / toe tip. With a toe joint the main box ends at it and the toe box
+    (in the toe's body, so it bends with the toes) reaches the toe's End Site; without one the
+    ankle's End Site is taken as the ball of the foot and the toes extend ``toe_extra`` beyond."""
     if toe is not None:
         tip = skel.offsets[toe] + skel.end_sites.get(toe, 0.5 * skel.offsets[toe])
     elif foot in skel.end_sites:
@@ -169,16 +172,21 @@ def _foot_geoms(skel: Skeleton, foot: int, toe: int | None, shape: BodyShape
     if length < 0.03:  # toe straight below the ankle: assume a forward of -y (z-up BVH import)
         horiz, length = np.array([0.0, -0.15, 0.0]), 0.15
     f = horiz / length
-    sole = float(tip[2]) - shape.toe_clearance
+    low = min(float(tip[2]), float(skel.offsets[toe][2])) if toe is not None else float(tip[2])
+    sole = low - shape.toe_clearance
     if sole > -0.03:  # toe tip about level with the ankle: not a usable sole reference
         sole = -shape.ankle_height
     quat = _yaw_quat(f)
-    split = shape.toe_fraction * length
+    if toe is not None:
+        split = float(np.linalg.norm(skel.offsets[toe][:2]))
+        toe_len = max(length - split, 0.03) + 0.01
+    else:
+        split = shape.toe_fraction * length
+        toe_len = length - split + shape.toe_extra
     main_len = split + shape.heel
     main_c = f * (split - shape.heel) / 2 + np.array([0, 0, sole + shape.foot_height / 2])
     out = [(foot, dict(type=mujoco.mjtGeom.mjGEOM_BOX, pos=main_c, quat=quat,
                        size=[main_len / 2, shape.foot_half_width, shape.foot_height / 2]))]
-    toe_len = length - split + shape.toe_extra
     toe_c = f * (split + toe_len / 2) + np.array([0, 0, sole + shape.toe_height / 2])
     body = foot
     if toe is not None:  # express in the toe body's frame (same rest orientation)
