@@ -16,6 +16,7 @@ Units: metres. Signs: depth >= 0 (0 = not penetrating); distances and heights ar
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import mujoco
@@ -79,17 +80,17 @@ class ProbeResult:
     def n_frames(self) -> int:
         return self.lowest.shape[0]
 
-    @property
+    @cached_property
     def floor_depth(self) -> np.ndarray:
         """(F,) deepest avatar geom below the floor plane (m), from contacts."""
         return self.depth[:, :, 0].max(axis=1)
 
-    @property
+    @cached_property
     def object_depth(self) -> np.ndarray:
         """(F, n_objects) deepest avatar geom inside each object (m)."""
         return self.depth[:, :, 1:].max(axis=1)
 
-    @property
+    @cached_property
     def furniture_depth(self) -> np.ndarray:
         """(F,) deepest penetration into any furniture (m); 0 when there is none."""
         od = self.object_depth

@@ -14,15 +14,18 @@ def outside_distance(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     p = np.asarray(xy, dtype=float)
     poly = np.asarray(polygon, dtype=float)
     a, b = poly, np.roll(poly, -1, axis=0)
-    flat = p.reshape(-1, 1, 2)
     ab = b - a
-    t = np.clip(np.einsum("nkc,kc->nk", flat - a, ab) / np.einsum("kc,kc->k", ab, ab), 0.0, 1.0)
-    d = np.linalg.norm(flat - (a + t[..., None] * ab), axis=-1).min(axis=1)
-    x, y = flat[:, 0, 0:1], flat[:, 0, 1:2]
+    flat = p.reshape(-1, 2)
+    x, y = flat[:, :1], flat[:, 1:]
     dy = np.where(ab[:, 1] == 0, 1e-300, ab[:, 1])
     crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (x < ab[:, 0] * (y - a[:, 1]) / dy + a[:, 0])
-    inside = crosses.sum(axis=1) % 2 == 1
-    return np.where(inside, 0.0, d).reshape(p.shape[:-1])
+    out = np.zeros(len(flat))
+    idx = np.nonzero(crosses.sum(axis=1) % 2 == 0)[0]  # outside (or on the boundary)
+    if idx.size:
+        q = flat[idx, None, :]
+        t = np.clip(np.einsum("nkc,kc->nk", q - a, ab) / np.einsum("kc,kc->k", ab, ab), 0, 1)
+        out[idx] = np.linalg.norm(q - (a + t[..., None] * ab), axis=-1).min(axis=1)
+    return out.reshape(p.shape[:-1])
 
 
 def room_exit(xy: np.ndarray, polygon: np.ndarray, tol: float = 0.01) -> dict[str, float]:
