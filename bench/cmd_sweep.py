@@ -15,7 +15,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from bench.sweep import SweepSpec, parse_params, parse_range, resolve_pair, run_sweep
+from bench.sweep import SweepError, SweepSpec, parse_params, parse_range, resolve_pair, run_sweep
 
 HELP = "sweep remote-space variants (room size x object yaw x method x params x clip)"
 
@@ -36,6 +36,9 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
     parser.add_argument("--object", default=None,
                         help="object the yaw applies to (default: every object)")
     parser.add_argument("--method", default="tps", help="comma list of tps,affine,naive")
+    parser.add_argument("--cp-count", default=None, metavar="N,...",
+                        help="keep N of --object's control points on both sides (paper Fig. 14; "
+                        "farthest-point subset), e.g. 4,6,8,10,12,14")
     parser.add_argument("--workers", type=int, default=None,
                         help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local",
@@ -56,9 +59,18 @@ def spec_from_args(args: argparse.Namespace, params=None) -> SweepSpec:
     """The SweepSpec the command-line options describe."""
     clips = tuple(m if m == "default" else str(Path(m).resolve()) for m in args.motion)
     methods = tuple(m.strip() for m in args.method.split(",") if m.strip())
+    cp_counts: tuple[int | None, ...] = (None,)
+    if getattr(args, "cp_count", None):
+        if not args.object:
+            raise SweepError("--cp-count needs --object NAME (the object whose points are kept)")
+        vals = parse_range(args.cp_count)
+        if any(v != int(v) for v in vals):
+            raise SweepError(f"--cp-count {args.cp_count}: expected whole numbers")
+        cp_counts = tuple(int(v) for v in vals)
     return SweepSpec(pair=resolve_pair(args.pair), clips=clips, sizes=parse_range(args.size),
                      yaws=parse_range(args.yaw), object=args.object, methods=methods,
-                     params=params if params is not None else parse_params(args.param))
+                     params=params if params is not None else parse_params(args.param),
+                     cp_counts=cp_counts)
 
 
 def run_spec(spec: SweepSpec, out: str | Path, args: argparse.Namespace,
@@ -81,7 +93,8 @@ def run_spec(spec: SweepSpec, out: str | Path, args: argparse.Namespace,
           f" cell compute {ran:.1f} s")
     for r in mine:
         if r["status"] != "ok":
-            print(f"  {r['status']}: size={r['size']:+.2f} yaw={r['yaw_deg']:+.0f} "
+            cp = f" cp_count={r['cp_count']:.0f}" if r.get("cp_count") is not None else ""
+            print(f"  {r['status']}: size={r['size']:+.2f} yaw={r['yaw_deg']:+.0f}{cp} "
                   f"{r['method']} {r['clip']}: {r['message']}")
     print(f"results: {out / 'results.parquet'}")
     return mine

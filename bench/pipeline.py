@@ -161,6 +161,9 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
         "user": ev.summary["user"],
         "clip_notes": clip.notes,
     }
+    from bench.study_metrics import add_study_metrics  # Figs. 11, 15, 16 study metrics
+
+    add_study_metrics(metrics, motion, avatar, diags, pair, roles, adapter.mapping.floor)
     per_frame = dict(ev.per_frame)
     per_frame["adapter_ms"] = timing
     per_frame["closest_object"] = np.array([d.closest_object or "" for d in diags])

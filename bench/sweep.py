@@ -8,9 +8,9 @@ the cell files at the end of every run. A rerun with the same ``OUT`` skips the 
 an interrupted sweep resumes and no cell is ever stored twice (the cell id names the file).
 
 Row columns: the axes (``clip``, ``pair``, ``size``, ``yaw_deg``, ``object``, ``method``,
-``param_<name>``), ``status`` (ok | invalid_variant | error) and ``message``, the avatar metrics
-under their metrics.json names, the user's with a ``user_`` prefix, ``frames``, ``fps``, adapter
-timing, ``cell_seconds``, ``version_*`` and ``cell_id``.
+``param_<name>``, ``cp_count`` when swept), ``status`` (ok | invalid_variant | error) and
+``message``, the avatar metrics under their metrics.json names, the user's with a ``user_``
+prefix, ``frames``, ``fps``, adapter timing, ``cell_seconds``, ``version_*`` and ``cell_id``.
 """
 
 from __future__ import annotations
@@ -105,14 +105,17 @@ class Cell:
     object: str | None = None
     method: str = "tps"
     params: tuple[tuple[str, Any], ...] = ()
+    cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
 
     @property
     def cell_id(self) -> str:
         """Stable 16-hex hash of the inputs (same inputs, same id, on every machine)."""
-        key = json.dumps({"pair": self.pair, "clip": self.clip, "size": float(self.size),
-                          "yaw_deg": float(self.yaw_deg), "object": self.object,
-                          "method": self.method, "params": [list(p) for p in self.params]},
-                         sort_keys=True)
+        d: dict[str, Any] = {"pair": self.pair, "clip": self.clip, "size": float(self.size),
+                             "yaw_deg": float(self.yaw_deg), "object": self.object,
+                             "method": self.method, "params": [list(p) for p in self.params]}
+        if self.cp_count is not None:  # only when set, so older cell ids stay valid
+            d["cp_count"] = int(self.cp_count)
+        key = json.dumps(d, sort_keys=True)
         return hashlib.sha256(key.encode()).hexdigest()[:16]
 
     def axes(self) -> dict[str, Any]:
@@ -122,6 +125,8 @@ class Cell:
                                "method": self.method}
         for k, v in self.params:
             row[f"param_{k}"] = v
+        if self.cp_count is not None:
+            row["cp_count"] = float(self.cp_count)
         return row
 
 
@@ -136,17 +141,18 @@ class SweepSpec:
     object: str | None = None
     methods: tuple[str, ...] = ("tps",)
     params: tuple[tuple[str, tuple[Any, ...]], ...] = field(default=())
+    cp_counts: tuple[int | None, ...] = (None,)  # control points kept on ``object`` (Fig. 14)
 
     def cells(self) -> list[Cell]:
-        """Every combination clip x method x params x size x yaw, as cells."""
+        """Every combination clip x method x params x cp count x size x yaw, as cells."""
         import itertools
 
         names = [k for k, _ in self.params]
         combos = list(itertools.product(*[v for _, v in self.params])) if self.params else [()]
         return [Cell(self.pair, clip, float(s), float(y), self.object, m,
-                     tuple(zip(names, combo, strict=True)))
+                     tuple(zip(names, combo, strict=True)), n)
                 for clip in self.clips for m in self.methods for combo in combos
-                for s in self.sizes for y in self.yaws]
+                for n in self.cp_counts for s in self.sizes for y in self.yaws]
 
 
 def resolve_pair(pair: str) -> str:
@@ -193,7 +199,8 @@ def build_pair(cell: Cell):
     from bench.variants import VariantSpec, write_pair
     from mjcf_scenes.loader import load_pair
 
-    spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object)
+    spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object,
+                       cp_count=cell.cp_count)
     d = write_pair(Path(cell.pair) / "local.xml", _scratch_dir() / "pair", spec)
     return load_pair(d)
 
@@ -337,8 +344,10 @@ def read_cells(out_dir: str | Path) -> list[dict[str, Any]]:
 
 def _sort_key(row: dict[str, Any]) -> tuple:
     params = json.dumps({k: row[k] for k in sorted(row) if k.startswith("param_")}, sort_keys=True)
+    cp = row.get("cp_count")
     return (row.get("clip", ""), row.get("method", ""), params, row.get("object", ""),
-            row.get("pair", ""), float(row.get("size", 0.0)), float(row.get("yaw_deg", 0.0)))
+            row.get("pair", ""), -1.0 if cp is None else float(cp), float(row.get("size", 0.0)),
+            float(row.get("yaw_deg", 0.0)))
 
 
 def write_results(out_dir: str | Path, csv: bool = False) -> Path:

@@ -13,6 +13,10 @@ A variant is the local scene with one or more differences applied:
   floor, so a table top or chair seat moves and its control points follow by the same construction.
 - non-rectangular room ``cut_corner=(k, length)``: room vertex ``k`` is replaced by two points
   ``length`` metres along its two edges.
+- number of control points ``cp_count`` (paper Fig. 14): only ``cp_count`` of ``object``'s
+  ``cp.OBJECT.K`` sites are kept, on BOTH sides (``write_pair`` applies the same subset to the
+  local scene): a farthest-point sample of the local points (``cp_subset``), so the kept names are
+  the same in both rooms. Fewer than 4 kept, or coplanar kept points, is a ``VariantError``.
 
 Control points follow the objects: sites inside an object's body move with it; world-level
 ``cp.NAME.K`` sites move rigidly with object NAME; ``cp.floor.K`` sites on an object footprint
@@ -55,9 +59,10 @@ class VariantSpec:
     height: float = 0.0  # object height difference, fraction of its height above the floor
     height_m: float = 0.0  # or: metres added to the object's top (converted to a fraction)
     cut_corner: tuple[int, float] | None = None  # (room vertex index, cut length in metres)
+    cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
 
     def is_identity(self) -> bool:
-        """True when the variant changes nothing."""
+        """True when the variant changes nothing (a cp subset changes both sides, not the room)."""
         return (self.size == 0 and self.yaw_deg == 0 and tuple(self.shift) == (0.0, 0.0)
                 and self.height == 0 and self.height_m == 0 and self.cut_corner is None)
 
@@ -273,8 +278,9 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
     if spec.object is not None and spec.object not in lay.objects:
         raise VariantError(f"{label}: no object named {spec.object!r} (objects: "
                            f"{', '.join(lay.objects)})")
+    keep = cp_subset(lay, spec, label) if spec.cp_count is not None else None
     if spec.is_identity():
-        return base_text
+        return base_text if keep is None else _keep_cps(base_text, spec.object, keep)
     chosen = set(lay.objects if spec.object is None else (spec.object,))
     k = 1.0 + spec.size
     C = polygon_centroid(lay.room)
@@ -375,7 +381,94 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
                                         "size": "0.02", "rgba": "0.2 0.2 0.8 0.3"})
     out = ET.tostring(root, encoding="unicode")
     check_variant(out, label, base=(model, data, lay))
-    return out
+    return out if keep is None else _keep_cps(out, spec.object, keep)
+
+
+def _cp_sites(lay: SceneLayout, obj: str) -> tuple[tuple[str, ...], np.ndarray]:
+    """Names (sorted by K) and world positions (N, 3) of the ``cp.OBJ.K`` sites of a scene."""
+    found = sorted((int(n.split(".")[2]), n) for n in lay.sites
+                   if n.startswith(f"cp.{obj}.") and n.split(".")[2].isdigit()
+                   and len(n.split(".")) == 3)
+    names = tuple(n for _, n in found)
+    return names, np.array([lay.sites[n] for n in names]).reshape(-1, 3)
+
+
+def _span_distance(P: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+    """Distances (N,) of points P (N, 3) from the affine span of the ``chosen`` points (K, 3)."""
+    base = chosen[0]
+    A = (chosen[1:] - base).T
+    rel = P - base
+    if A.shape[1] == 0:
+        return np.linalg.norm(rel, axis=1)
+    coef = np.linalg.lstsq(A, rel.T, rcond=None)[0]
+    return np.linalg.norm(rel - (A @ coef).T, axis=1)
+
+
+def farthest_point_order(points: np.ndarray) -> list[int]:
+    """Indices of ``points`` (N, 3) in farthest-point order: first the point farthest from the
+    centroid, then repeatedly the one farthest from those chosen. Until four are chosen, only
+    points off the span of the chosen ones compete (pure farthest-point picks the four corners of
+    a box's diagonal plane), so the first four are not coplanar when the set is not. Ties (within
+    1 um) go to the lowest index. Deterministic."""
+    P = np.asarray(points, float)
+    if len(P) == 0:
+        return []
+    tol = 1e-6 * max(float(np.ptp(P, axis=0).max()), 1e-12)
+
+    def pick(score: np.ndarray, chosen: list[int]) -> int:
+        score = score.copy()
+        if 0 < len(chosen) < 4:
+            off = _span_distance(P, P[chosen]) > tol
+            if off.any():
+                score[~off] = -1.0
+        return int(np.flatnonzero(score >= score.max() - 1e-6)[0])
+
+    order = [pick(np.linalg.norm(P - P.mean(axis=0), axis=1), [])]
+    dmin = np.linalg.norm(P - P[order[0]], axis=1)
+    for _ in range(len(P) - 1):
+        dmin[order] = -1.0
+        nxt = pick(dmin, order)
+        order.append(nxt)
+        dmin = np.minimum(dmin, np.linalg.norm(P - P[nxt], axis=1))
+    return order
+
+
+def cp_subset(lay: SceneLayout, spec: VariantSpec, label: str = "variant") -> tuple[str, ...]:
+    """Site names of the ``spec.cp_count`` control points of ``spec.object`` that a Fig. 14 variant
+    keeps: a farthest-point sample of the scene's points (deterministic, well spread).
+
+    Raises VariantError when the object has no cp sites, fewer than ``cp_count``, ``cp_count`` < 4
+    or the kept points are coplanar (a 3-D TPS needs 4 non-coplanar points, paper Sec. 4).
+    """
+    n, obj = spec.cp_count, spec.object
+    if obj is None:
+        raise VariantError(f"{label}: cp_count needs an object (--object NAME)")
+    names, pts = _cp_sites(lay, obj)
+    if not names:
+        raise VariantError(f"{label}: object {obj!r} has no cp.{obj}.K sites to subsample")
+    if n is None or n < 4:
+        raise VariantError(f"{label}: cp_count={n} for {obj!r}: an object map needs at least 4 "
+                           "non-coplanar control points")
+    if n > len(names):
+        raise VariantError(f"{label}: cp_count={n} but {obj!r} has only {len(names)} cp sites")
+    idx = sorted(farthest_point_order(pts)[:n])
+    kept = pts[idx]
+    sv = np.linalg.svd(kept - kept.mean(axis=0), compute_uv=False)
+    if sv[-1] <= 1e-6 * max(sv[0], 1e-12):
+        raise VariantError(f"{label}: the {n} kept control points of {obj!r} are coplanar")
+    return tuple(names[i] for i in idx)
+
+
+def _keep_cps(xml_text: str, obj: str | None, keep: tuple[str, ...]) -> str:
+    """The MJCF text without the ``cp.OBJ.K`` sites whose names are not in ``keep``."""
+    root = ET.fromstring(xml_text)
+    prefix = f"cp.{obj}."
+    for parent in root.iter():
+        for el in list(parent.findall("site")):
+            name = el.get("name") or ""
+            if name.startswith(prefix) and name not in keep:
+                parent.remove(el)
+    return ET.tostring(root, encoding="unicode")
 
 
 def _describe(spec: VariantSpec) -> str:
@@ -388,6 +481,8 @@ def _describe(spec: VariantSpec) -> str:
         parts.append(f"height={spec.height:+.3g}/{spec.height_m:+.3g}m")
     if spec.cut_corner is not None:
         parts.append(f"cut_corner={spec.cut_corner}")
+    if spec.cp_count is not None:
+        parts.append(f"cp_count={spec.cp_count}")
     return " ".join(parts)
 
 
@@ -542,10 +637,13 @@ def write_pair(local_xml_path: str | Path, out_dir: str | Path, spec: VariantSpe
     remote = variant_xml(path, spec)
     root = ET.fromstring(path.read_text())
     _absolutize_assets(root, path.parent.resolve())
+    local = ET.tostring(root, encoding="unicode")
+    if spec.cp_count is not None:  # the same subset on the local side (chosen on local points)
+        lay = layout(*_compile(local, str(path)))
+        local = _keep_cps(local, spec.object, cp_subset(lay, spec, str(path)))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for fname, txt in (("local.xml", ET.tostring(root, encoding="unicode")),
-                       ("remote.xml", remote)):
+    for fname, txt in (("local.xml", local), ("remote.xml", remote)):
         tmp = out / f".{fname}.{os.getpid()}.tmp"
         tmp.write_text(txt)
         os.replace(tmp, out / fname)
