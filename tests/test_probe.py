@@ -174,6 +174,14 @@ def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel):
     assert ((right[..., 2] - right[..., 0]) > 60).sum() > 100  # blue avatar
     assert ((left[..., 2] - left[..., 0]) > 60).sum() == 0
 
+    from bench.render import render_video, sample_frames
+
+    assert sample_frames(10, 30.0, 10.0).tolist() == [0, 3, 6, 9]
+    assert render_video(m, m, pair, roles_for(skel), tmp_path / "v.mp4", fps=10.0, view=view,
+                        progress=False) == 4
+    with imageio.get_reader(tmp_path / "v.mp4") as r:
+        assert r.count_frames() == 4 and r.get_data(0).shape == (72, 2 * 96, 3)
+
     (tmp_path / "pair").mkdir()
     for side in ("local", "remote"):
         (tmp_path / "pair" / f"{side}.xml").write_text(scene(room))
