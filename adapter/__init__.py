@@ -1,10 +1,35 @@
-"""avatar-adapt: online avatar motion adaptation (Choi et al.), pure numpy/scipy.
+"""avatar-adapt: online avatar motion adaptation (Choi et al.), pure numpy/scipy (+ numba).
 
-No MuJoCo import here: the per-frame method runs on plain arrays.
+No MuJoCo import here: the per-frame method runs on plain arrays. The public API:
+
+- data model: :class:`Skeleton`, :class:`Motion`, :class:`Frame`, :func:`fk`
+- files: :func:`read_bvh`, :func:`iter_bvh`, :func:`write_bvh`, :func:`read_asf_amc`
+- roles: :class:`Roles`, :func:`roles_for`
+- mappings (Sec. 4): :class:`TPSMap`, :class:`AffineMap`, :class:`IdentityMap`,
+  :class:`SpaceMapping`
+- the method (Sec. 5-8): :class:`AdapterConfig`, :class:`Adapter`, :class:`AvatarFrame`
 """
 
-from .errors import AdapterError, BVHError, MappingError, MotionError, RolesError
+from .adapter import Adapter, AvatarFrame
+from .asf import read_asf_amc
+from .bvh import iter_bvh, read_bvh, write_bvh
+from .config import AdapterConfig
+from .errors import (
+    AdapterError,
+    ASFError,
+    BVHError,
+    ConfigError,
+    MappingError,
+    MotionError,
+    RolesError,
+)
+from .mapping import AffineMap, IdentityMap, SpaceMapping, TPSMap
+from .roles import Roles, roles_for
 from .skeleton import Frame, Motion, Skeleton, fk
 
-__all__ = ["AdapterError", "BVHError", "MappingError", "MotionError", "RolesError",
-           "Frame", "Motion", "Skeleton", "fk"]
+__all__ = [
+    "ASFError", "AdapterError", "BVHError", "ConfigError", "MappingError", "MotionError",
+    "RolesError", "Adapter", "AdapterConfig", "AvatarFrame", "AffineMap", "IdentityMap",
+    "SpaceMapping", "TPSMap", "Frame", "Motion", "Skeleton", "fk", "Roles", "roles_for",
+    "read_asf_amc", "iter_bvh", "read_bvh", "write_bvh",
+]
