@@ -39,6 +39,9 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
     parser.add_argument("--cp-count", default=None, metavar="N,...",
                         help="keep N of --object's control points on both sides (paper Fig. 14; "
                         "farthest-point subset), e.g. 4,6,8,10,12,14")
+    parser.add_argument("--seat-raise", type=float, default=0.0, metavar="M",
+                        help="raise --object's seat by M metres, stretching only below it (a "
+                        "non-affine change; with an affine one the cp count cannot matter)")
     parser.add_argument("--workers", type=int, default=None,
                         help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local",
@@ -60,6 +63,8 @@ def spec_from_args(args: argparse.Namespace, params=None) -> SweepSpec:
     clips = tuple(m if m == "default" else str(Path(m).resolve()) for m in args.motion)
     methods = tuple(m.strip() for m in args.method.split(",") if m.strip())
     cp_counts: tuple[int | None, ...] = (None,)
+    if getattr(args, "seat_raise", 0.0) and not args.object:
+        raise SweepError("--seat-raise needs --object NAME")
     if getattr(args, "cp_count", None):
         if not args.object:
             raise SweepError("--cp-count needs --object NAME (the object whose points are kept)")
@@ -70,7 +75,7 @@ def spec_from_args(args: argparse.Namespace, params=None) -> SweepSpec:
     return SweepSpec(pair=resolve_pair(args.pair), clips=clips, sizes=parse_range(args.size),
                      yaws=parse_range(args.yaw), object=args.object, methods=methods,
                      params=params if params is not None else parse_params(args.param),
-                     cp_counts=cp_counts)
+                     cp_counts=cp_counts, seat_raise_m=float(getattr(args, "seat_raise", 0.0)))
 
 
 def run_spec(spec: SweepSpec, out: str | Path, args: argparse.Namespace,

@@ -106,6 +106,7 @@ class Cell:
     method: str = "tps"
     params: tuple[tuple[str, Any], ...] = ()
     cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
+    seat_raise_m: float = 0.0  # raise ``object``'s seat (bench.variants, non-affine)
 
     @property
     def cell_id(self) -> str:
@@ -115,6 +116,8 @@ class Cell:
                              "method": self.method, "params": [list(p) for p in self.params]}
         if self.cp_count is not None:  # only when set, so older cell ids stay valid
             d["cp_count"] = int(self.cp_count)
+        if self.seat_raise_m:
+            d["seat_raise_m"] = float(self.seat_raise_m)
         key = json.dumps(d, sort_keys=True)
         return hashlib.sha256(key.encode()).hexdigest()[:16]
 
@@ -127,6 +130,8 @@ class Cell:
             row[f"param_{k}"] = v
         if self.cp_count is not None:
             row["cp_count"] = float(self.cp_count)
+        if self.seat_raise_m:
+            row["seat_raise_m"] = float(self.seat_raise_m)
         return row
 
 
@@ -142,6 +147,7 @@ class SweepSpec:
     methods: tuple[str, ...] = ("tps",)
     params: tuple[tuple[str, tuple[Any, ...]], ...] = field(default=())
     cp_counts: tuple[int | None, ...] = (None,)  # control points kept on ``object`` (Fig. 14)
+    seat_raise_m: float = 0.0  # raise ``object``'s seat by this in every cell
 
     def cells(self) -> list[Cell]:
         """Every combination clip x method x params x cp count x size x yaw, as cells."""
@@ -150,7 +156,7 @@ class SweepSpec:
         names = [k for k, _ in self.params]
         combos = list(itertools.product(*[v for _, v in self.params])) if self.params else [()]
         return [Cell(self.pair, clip, float(s), float(y), self.object, m,
-                     tuple(zip(names, combo, strict=True)), n)
+                     tuple(zip(names, combo, strict=True)), n, self.seat_raise_m)
                 for clip in self.clips for m in self.methods for combo in combos
                 for n in self.cp_counts for s in self.sizes for y in self.yaws]
 
@@ -200,7 +206,7 @@ def build_pair(cell: Cell):
     from mjcf_scenes.loader import load_pair
 
     spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object,
-                       cp_count=cell.cp_count)
+                       cp_count=cell.cp_count, seat_raise_m=cell.seat_raise_m)
     d = write_pair(Path(cell.pair) / "local.xml", _scratch_dir() / "pair", spec)
     return load_pair(d)
 

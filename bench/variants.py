@@ -17,6 +17,10 @@ A variant is the local scene with one or more differences applied:
   ``cp.OBJECT.K`` sites are kept, on BOTH sides (``write_pair`` applies the same subset to the
   local scene): a farthest-point sample of the local points (``cp_subset``), so the kept names are
   the same in both rooms. Fewer than 4 kept, or coplanar kept points, is a ``VariantError``.
+- raised seat ``seat_raise_m`` (metres, a NON-affine change, so that the number of control points
+  matters, Fig. 14): the chosen object's seat (top of its largest horizontal box) goes up by this;
+  below the seat z is stretched about the floor (longer legs), above it shifted (the backrest
+  keeps its size). Objects with child bodies or mesh geoms are unsupported.
 
 Control points follow the objects: sites inside an object's body move with it; world-level
 ``cp.NAME.K`` sites move rigidly with object NAME; ``cp.floor.K`` sites on an object footprint
@@ -60,11 +64,13 @@ class VariantSpec:
     height_m: float = 0.0  # or: metres added to the object's top (converted to a fraction)
     cut_corner: tuple[int, float] | None = None  # (room vertex index, cut length in metres)
     cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
+    seat_raise_m: float = 0.0  # raise the chosen object's seat, stretching only below it
 
     def is_identity(self) -> bool:
         """True when the variant changes nothing (a cp subset changes both sides, not the room)."""
         return (self.size == 0 and self.yaw_deg == 0 and tuple(self.shift) == (0.0, 0.0)
-                and self.height == 0 and self.height_m == 0 and self.cut_corner is None)
+                and self.height == 0 and self.height_m == 0 and self.cut_corner is None
+                and self.seat_raise_m == 0)
 
 
 def _fmt(v: np.ndarray | list[float]) -> str:
@@ -293,6 +299,7 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
 
     # per-object rigid xy motion: x -> R (x - c) + C + k (c - C) + shift, plus z scale about floor
     motions: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+    seats: dict[str, float] = {}  # object -> world z of its seat, for seat_raise_m
     for name in lay.objects:
         fp = lay.footprints[name]
         c = np.r_[(fp.min(axis=0) + fp.max(axis=0)) / 2.0, 0.0]
@@ -306,11 +313,17 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
             if sz <= 0.05:
                 raise VariantError(f"{label}: object {name!r} would be flattened (z x{sz:.3f})")
         motions[name] = (R, c, t, sz)
+        if on and spec.seat_raise_m:
+            if sz != 1.0:
+                raise VariantError(f"{label}: seat_raise_m and height cannot be combined")
+            seats[name] = _seat_z(model, data, name, label)
 
     def obj_map(name: str, p: np.ndarray) -> np.ndarray:
         R, c, t, sz = motions[name]
         q = R @ (np.asarray(p, float) - c) + t
         q[2] = fz + (p[2] - fz) * sz
+        if name in seats:
+            q[2] = _seat_zmap(p[2], fz, seats[name], spec.seat_raise_m)
         return q
 
     wb = root.find("worldbody")
@@ -339,6 +352,11 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
         el.set("quat", _fmt(q))
         if sz != 1.0:
             _scale_subtree_z(model, bodies, b, sz, label, name)
+        if name in seats:
+            newp[2] = _seat_zmap(p[2], fz, seats[name], spec.seat_raise_m)
+            el.set("pos", _fmt(newp))
+            _raise_seat(model, bodies, b, lambda z, s=seats[name]: _seat_zmap(
+                z, fz, s, spec.seat_raise_m), label, name)
     # world-level geoms other than the floor (walls, markers) scale with the room
     floor_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     wgeoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
@@ -483,6 +501,8 @@ def _describe(spec: VariantSpec) -> str:
         parts.append(f"cut_corner={spec.cut_corner}")
     if spec.cp_count is not None:
         parts.append(f"cp_count={spec.cp_count}")
+    if spec.seat_raise_m:
+        parts.append(f"seat_raise={spec.seat_raise_m:+.3g}m")
     return " ".join(parts)
 
 
@@ -514,6 +534,77 @@ def _floor_cp(p, lay: SceneLayout, obj_map, room_map, spec: VariantSpec, cut_mid
     if cut_mid is not None and np.linalg.norm(q[:2] - cut_mid[0]) < 1e-6:
         q[:2] = cut_mid[1]  # the cut-off corner's point goes to the middle of the cut edge
     return q
+
+
+def _seat_zmap(z: float, fz: float, seat: float, raise_m: float) -> float:
+    """World z after raising a seat at ``seat`` by ``raise_m``: stretched below, shifted above."""
+    if z <= seat:
+        return fz + (z - fz) * (seat + raise_m - fz) / (seat - fz)
+    return z + raise_m
+
+
+def _seat_z(model, data, name: str, label: str) -> float:
+    """World z of the top of the object's largest horizontal box (a chair seat, a table top)."""
+    import mujoco
+
+    b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+    best, top = -1.0, None
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] != b or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+            continue
+        R = data.geom_xmat[g].reshape(3, 3)
+        if abs(R[2, 2]) < 1 - 1e-9:
+            continue
+        area = 4.0 * model.geom_size[g][0] * model.geom_size[g][1]
+        if area > best:
+            best, top = area, float(data.geom_xpos[g][2] + model.geom_size[g][2])
+    floor = float(data.xpos[b][2])
+    if top is None or top - floor < 0.05:
+        raise VariantError(f"{label}: object {name!r} has no horizontal box to act as a seat")
+    return top
+
+
+def _raise_seat(model, bodies: list[ET.Element], b: int, zmap, label: str, name: str) -> None:
+    """Apply the world-z map ``zmap`` to the geoms and sites of top-level body b (no children):
+    each vertical box/cylinder/capsule keeps its bottom and top on the map, spheres their centre."""
+    import mujoco
+
+    if _subtree(model, b) != [b]:
+        raise VariantError(f"{label}: seat_raise_m needs object {name!r} without child bodies")
+    q = model.body_quat[b]
+    if abs(q[1]) > 1e-9 or abs(q[2]) > 1e-9:
+        raise VariantError(f"{label}: object {name!r} is tilted; seat_raise_m needs yaw only")
+    bz = float(model.body_pos[b][2])
+    nbz = zmap(bz)
+    el = bodies[b]
+    gids = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b]
+    for gel, g in zip(el.findall("geom"), gids, strict=True):
+        typ = model.geom_type[g]
+        Rg = np.zeros(9)
+        mujoco.mju_quat2Mat(Rg, model.geom_quat[g])
+        vertical = abs(Rg[8]) > 1 - 1e-9
+        s = model.geom_size[g].copy()
+        gp = model.geom_pos[g].copy()
+        half = {int(mujoco.mjtGeom.mjGEOM_BOX): 2, int(mujoco.mjtGeom.mjGEOM_CYLINDER): 1,
+                int(mujoco.mjtGeom.mjGEOM_CAPSULE): 1}.get(int(typ))
+        if typ == mujoco.mjtGeom.mjGEOM_SPHERE:
+            gp[2] = zmap(bz + gp[2]) - nbz
+        elif half is not None and vertical:
+            lo, hi = zmap(bz + gp[2] - s[half]) - nbz, zmap(bz + gp[2] + s[half]) - nbz
+            gp[2], s[half] = (lo + hi) / 2.0, (hi - lo) / 2.0
+        else:
+            raise VariantError(f"{label}: object {name!r} has a geom seat_raise_m cannot map "
+                               "(only vertical boxes, cylinders, capsules and spheres)")
+        for a in ("fromto", "euler", "axisangle", "xyaxes", "zaxis"):
+            gel.attrib.pop(a, None)
+        gel.set("pos", _fmt(gp))
+        gel.set("quat", _fmt(model.geom_quat[g]))
+        gel.set("size", _fmt(s[: {2: 1, 3: 2, 5: 2, 6: 3}.get(int(typ), 3)]))
+    sids = [k for k in range(model.nsite) if model.site_bodyid[k] == b]
+    for sel, k in zip(el.findall("site"), sids, strict=True):
+        p = model.site_pos[k].copy()
+        p[2] = zmap(bz + p[2]) - nbz
+        sel.set("pos", _fmt(p))
 
 
 def _scale_subtree_z(model, bodies: list[ET.Element], b: int, sz: float, label: str,

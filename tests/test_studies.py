@@ -220,3 +220,19 @@ def test_cp_count_cells_report_invalid_and_are_not_run(pair_dir: Path) -> None:
     assert rows[0]["status"] == STATUS_INVALID and "at least 4" in rows[0]["message"]
     assert rows[1]["status"] == STATUS_OK and rows[1]["chair_cps"] == 4.0
     assert rows[1]["cp_count"] == 4.0 and ran == [4]
+
+
+def test_seat_raise_is_non_affine_and_keeps_cp_names(pair_dir: Path, tmp_path: Path) -> None:
+    from mjcf_scenes.loader import load_pair
+
+    out = write_pair(pair_dir / "local.xml", tmp_path / "seat",
+                     VariantSpec(object="chair", seat_raise_m=0.1, cp_count=9))
+    pair = load_pair(out)
+    ln, lp = pair.local.control_points["chair"]
+    rn, rp = pair.remote.control_points["chair"]
+    assert ln == rn
+    # the seat (top of the box, 0.45 m) goes to 0.55 m; below it z stretches by 0.55 / 0.45
+    np.testing.assert_allclose(rp[:, 2], lp[:, 2] * 0.55 / 0.45, atol=1e-9)
+    np.testing.assert_allclose(rp[:, :2], lp[:, :2], atol=1e-9)
+    assert abs(pair.remote.objects["chair"].top_z - 0.55) < 1e-9
+    assert abs(pair.remote.objects["plate"].top_z - 0.6) < 1e-9  # other objects unchanged
