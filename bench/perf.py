@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from bench.perf_mapping import per_call_us
+
 HELP = "benchmark the adapter (latency per frame, per stage), FK, mappings, probe and metrics"
 
 
@@ -28,27 +30,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "from $AVATAR_ADAPT_DATA or ../shared/mocap/cmu, skipped if absent)")
     p.add_argument("--pair", default="office", help="scene pair (default: office)")
     p.add_argument("--json", help="also write the figures to this JSON file")
-
-
-def _per_call_us(fn, min_time: float = 0.3) -> float:
-    """Median wall time per call (us) over batches that each take >= ~min_time / 5."""
-    fn()
-    n, t = 1, 0.0
-    while True:
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        t = time.perf_counter() - t0
-        if t > min_time / 5:
-            break
-        n *= 4
-    runs = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        runs.append((time.perf_counter() - t0) / n)
-    return float(np.median(runs) * 1e6)
 
 
 def _walk_clip(arg: str | None):
@@ -80,7 +61,7 @@ def bench_fk(motion) -> dict[str, float]:
     from adapter.skeleton import fk
 
     sk = motion.skeleton
-    one = _per_call_us(lambda: fk(sk, motion.root_pos[0], motion.rotations[0]))
+    one = per_call_us(lambda: fk(sk, motion.root_pos[0], motion.rotations[0]))
     t0 = time.perf_counter()
     fk(sk, motion.root_pos, motion.rotations)
     clip_s = time.perf_counter() - t0

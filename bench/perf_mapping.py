@@ -17,7 +17,7 @@ from adapter.mapping import TPSMap
 SIZES: tuple[int, ...] = (8, 30, 100)
 
 
-def _per_call_us(fn: Callable[[], object], min_time: float = 0.2) -> float:
+def per_call_us(fn: Callable[[], object], min_time: float = 0.2) -> float:
     """Median over 5 runs of the mean wall time of one call, in microseconds."""
     fn()
     n = 1
@@ -56,11 +56,11 @@ def bench_mapping(sizes: tuple[int, ...] = SIZES, seed: int = 0) -> dict[str, di
         P5 = rng.uniform([0, 0, 0], [1.4, 0.8, 1.5], (5, 3))
         out[f"n{n}"] = {
             "n_control": float(n),
-            "fit_floor_ms": _per_call_us(lambda Sf=Sf, Tf=Tf: TPSMap(Sf, Tf, dim=2)) / 1e3,
-            "fit_object_ms": _per_call_us(lambda So=So, To=To: TPSMap(So, To, dim=3)) / 1e3,
-            "floor_1pt_us": _per_call_us(lambda f=floor, p=p: f.map_point(p)),
-            "object_5pt_us": _per_call_us(lambda o=obj, P=P5: o.map(P)),
-            "object_jacobian_5pt_us": _per_call_us(lambda o=obj, P=P5: o.jacobian(P)),
+            "fit_floor_ms": per_call_us(lambda Sf=Sf, Tf=Tf: TPSMap(Sf, Tf, dim=2)) / 1e3,
+            "fit_object_ms": per_call_us(lambda So=So, To=To: TPSMap(So, To, dim=3)) / 1e3,
+            "floor_1pt_us": per_call_us(lambda f=floor, p=p: f.map_point(p)),
+            "object_5pt_us": per_call_us(lambda o=obj, P=P5: o.map(P)),
+            "object_jacobian_5pt_us": per_call_us(lambda o=obj, P=P5: o.jacobian(P)),
         }
     return out
 
