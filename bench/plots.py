@@ -32,6 +32,10 @@ METRIC_INFO: dict[str, tuple[str, float, bool]] = {
     "locomotion_collision_frames": ("locomotion collision frames", 1.0, False),
     "jerk_mean": ("jerk mean (m/s^3)", 1.0, False),
     "step_length_mean_m": ("step length mean (m)", 1.0, True),
+    "heading_error_mean_deg": ("heading error mean (deg)", 1.0, False),
+    "heading_error_max_deg": ("heading error max (deg)", 1.0, False),
+    "root_onset_distance_m": ("onset: user root-object distance (m)", 1.0, True),
+    "foot_overlap_frac": ("frames with ankles < 10 cm apart (fraction)", 1.0, False),
 }
 HEATMAP_METRICS = ("score", "penetration_furniture_max_m", "penetration_floor_max_m",
                    "float_mean_m", "skate_mm", "contact_recall", "jerk_mean",
@@ -132,15 +136,17 @@ def heatmap(rows: list[dict[str, Any]], metric: str, path: str | Path) -> Path:
 
 
 def curve(rows: list[dict[str, Any]], x: str, metrics: Sequence[str], path: str | Path,
-          title: str, xlabel: str, user_reference: bool = False) -> Path:
+          title: str, xlabel: str, user_reference: bool = False, diagonal: bool = False) -> Path:
     """Metrics (mean over the other axes, ok cells) against column ``x``, one line per method.
 
-    ``user_reference`` draws the user's own value of each metric (``user_<metric>``) dashed.
+    ``user_reference`` draws the user's own value of each metric (``user_<metric>``) dashed;
+    ``diagonal`` the line y = x (same units); points with no value (NaN) are marked on the axis.
     """
     plt = _plt()
     rows = [r for r in add_scores(rows) if r.get("status", "ok") == "ok"]
     methods = sorted({r["method"] for r in rows})
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4.6 * len(metrics), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(max(6.4, 4.6 * len(metrics)), 3.8),
+                             squeeze=False)
     xscale = 100.0 if x == "size" else 1.0
     for ax, metric in zip(axes[0], metrics, strict=True):
         label, scale, _ = _label(metric)
@@ -153,12 +159,20 @@ def curve(rows: list[dict[str, Any]], x: str, metrics: Sequence[str], path: str 
                 v = [t for t in v if not math.isnan(t)]
                 ys.append(sum(v) / len(v) * scale if v else np.nan)
             ax.plot(np.array(xs) * xscale, ys, marker="o", label=m)
+            miss = [xv * xscale for xv, yv in zip(xs, ys, strict=True) if math.isnan(yv)]
+            if miss:
+                ax.plot(miss, [0.0] * len(miss), ls="none", marker="x", color="0.3",
+                        label="no value (NaN)")
             if user_reference:
                 u = [_num(r.get(f"user_{metric}")) for r in rows if r["method"] == m]
                 u = [t for t in u if not math.isnan(t)]
                 if u:
                     ax.axhline(sum(u) / len(u) * scale, ls="--", color="0.4", lw=1,
                                label=f"user ({m})" if len(methods) > 1 else "user")
+        if diagonal:
+            allx = sorted({_num(r.get(x)) for r in rows} - {float("nan")})
+            lim = [allx[0] * xscale, allx[-1] * xscale] if allx else [0.0, 1.0]
+            ax.plot(lim, lim, ls=":", color="0.5", lw=1, label="y = x")
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(label)
@@ -176,19 +190,23 @@ def curve(rows: list[dict[str, Any]], x: str, metrics: Sequence[str], path: str 
 # Parameter studies of the paper: (swept column, metrics, title, x label); a study is drawn when
 # the results have the column varying and at least one of the metrics.
 STUDIES = (
-    ("param_beta", ("heading_error_mean_deg", "heading_error_deg"),
+    ("param_beta", ("heading_error_mean_deg", "heading_error_max_deg"),
      "Heading error vs beta (paper Fig. 15)", "beta (m)"),
-    ("param_delta_root", ("root_reaction_onset_m", "root_onset_distance_m"),
+    ("param_delta_root", ("root_onset_distance_m",),
      "Onset distance of the root reaction vs delta_root (paper Fig. 11)", "delta_root (m)"),
     ("param_delta_end_effector", ("contact_recall", "contact_error_mean_m"),
      "End-effector contacts vs delta_end_effector (Sec. 9.1)", "delta_end_effector (m)"),
-    ("cp_count", ("contact_recall",),
-     "Contact recall vs number of chair control points (paper Fig. 14)", "control points"),
-    ("size", ("step_length_mean_m", "foot_overlap_frames", "foot_overlap_ratio",
-              "float_mean_m"),
+    ("cp_count", ("contact_recall", "contact_error_mean_m"),
+     "Chair contacts vs number of chair control points (paper Fig. 14)",
+     "control points kept on the chair"),
+    ("size", ("step_length_mean_m", "foot_overlap_frac"),
      "Step length and foot overlap vs room size (paper Figs. 6, 16)",
      "room size difference (%)"),
 )
+# studies with a reference line y = x (the root importance starts exactly at delta_root)
+DIAGONAL = {"param_delta_root"}
+# studies drawn with the user's own value (dashed)
+USER_REFERENCE = {"size", "cp_count"}
 
 
 def plot_all(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
@@ -207,5 +225,5 @@ def plot_all(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
         have = [m for m in metrics if m in cols]
         if have:
             paths.append(curve(rows, x, have, out / f"curve_{x}.png", title, xlabel,
-                               user_reference=(x == "size")))
+                               user_reference=x in USER_REFERENCE, diagonal=x in DIAGONAL))
     return paths
