@@ -288,6 +288,23 @@ def stored_rows(out: str | os.PathLike, job: ClipJob) -> list[dict[str, Any]] | 
 # ---------------------------------------------------------------------------------- runner
 
 
+def resolve_pair(pair: str | os.PathLike) -> str:
+    """Absolute folder of ``pair`` (a folder with local.xml, else a shipped pair name), checked
+    to load, so a bad --pair fails once instead of giving an error row per clip. A folder that
+    merely shares a shipped pair's name (e.g. an output folder called ``corridor``) is ignored."""
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    p = Path(pair)
+    if not (p / "local.xml").exists():
+        try:
+            p = Path(pair_dir(str(pair)))
+        except Exception as e:  # noqa: BLE001 - unknown name: one line naming it
+            raise CorpusError(f"--pair {pair}: neither a folder with local.xml nor a shipped "
+                              f"pair name ({_one_line(e)})") from None
+    load_pair(p)  # SceneError (one line, names the file) if it does not load
+    return str(p.resolve())
+
+
 def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
                methods: Sequence[str] = METHODS, fit: str = "auto", workers: int | None = None,
                progress: bool = True, clips: Sequence[str | os.PathLike] | None = None,
@@ -306,7 +323,7 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
     if len(set(names)) != len(names):
         raise CorpusError(f"{data}: two clips share a name (e.g. a .bvh and an .amc)")
     out = Path(out)
-    pair_arg = str(Path(pair).resolve()) if Path(pair).exists() else pair
+    pair_arg = resolve_pair(pair)
     jobs = [ClipJob(str(p.resolve()), pair_arg, methods, fit, str(out.resolve())) for p in paths]
     for stale in clips_dir(out).glob(".*.tmp"):  # half-written files of a killed run
         stale.unlink(missing_ok=True)

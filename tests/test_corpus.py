@@ -17,6 +17,7 @@ from bench.corpus import (
     compact_anomaly,
     find_clips,
     format_markdown,
+    resolve_pair,
     run_corpus,
     stored_rows,
 )
@@ -153,16 +154,32 @@ def test_rerun_resumes_and_settings_change_recomputes(corpus, tmp_path) -> None:
     again = run_corpus(data, "corridor", out, methods=("tps",), workers=1, progress=False,
                        clip_fn=boom)
     assert again == rows
-    job = ClipJob(str((data / "09_01.bvh").resolve()), "corridor", ("tps", "naive"), "auto",
-                  str(out))
-    assert stored_rows(out, job) is None  # other methods: not the stored result
+    job = ClipJob(str((data / "09_01.bvh").resolve()), resolve_pair("corridor"), ("tps",),
+                  "auto", str(out.resolve()))
+    assert stored_rows(out, job) == [r for r in rows if r["clip"] == "09_01"]
+    other = ClipJob(job.path, job.pair, ("tps", "naive"), job.fit, job.out)
+    assert stored_rows(out, other) is None  # other methods: not the stored result
     with pytest.raises(AssertionError, match="recomputed"):
         run_corpus(data, "corridor", out, methods=("tps", "naive"), workers=1, progress=False,
                    clip_fn=boom)
 
 
+def test_bad_pair_fails_once(tmp_path, monkeypatch) -> None:
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "a.bvh").write_text("x")
+    with pytest.raises(BenchError, match="--pair no_such_pair: neither a folder"):
+        run_corpus(tmp_path / "d", "no_such_pair", tmp_path / "o", progress=False)
+    # an output folder named like a shipped pair does not shadow the shipped pair
+    (tmp_path / "corridor").mkdir()
+    monkeypatch.chdir(tmp_path)
+    rows = run_corpus(tmp_path / "d", "corridor", tmp_path / "o", methods=("tps",),
+                      workers=1, progress=False, clip_fn=_fake)
+    assert rows[0]["clip"] == "a"
+
+
 def _fake(job: ClipJob) -> list[dict]:
     n = len(Path(job.path).read_bytes()) % 97
+    assert (Path(job.pair) / "local.xml").exists()  # resolved to a pair folder
     return [{"clip": job.name, "method": m, "status": "ok", "error": "", "pair": "p",
              "frames": n, "fps": 30.0, "avatar_skate_ratio": n / 100.0} for m in job.methods]
 
