@@ -12,8 +12,8 @@ Summary keys of each block ("user": probed in the local room, "avatar": in the r
   per frame (m); max, mean over all frames, share of frames deeper than 1 cm.
 - penetration_floor_max_m: max depth of the lowest body point below the floor (m);
   penetrate_mm, float_mean_m: PhysDiff Penetrate (mm) and Float (m, 5 mm tolerance).
-- skate_mm (PhysDiff, mm per frame pair at the clip's fps), skate_ratio (share of ~33 ms
-  windows where a heel/toe sole point < 5 cm high moves > 0.5 m/s).
+- skate_mm (PhysDiff Skate, mm per 1/30 s), skate_ratio (share of 1/30 s windows where a foot
+  whose whole sole is < 5 cm high moves > 0.5 m/s); see metrics/skating.py.
 - contact_precision / contact_recall / contact_frames / contact_error_mean_m: see above; the
   error is |distance| to the paired object surface (m) or to the F_O targets when given.
 - locomotion_collision_frames: frames deeper than 1 cm in furniture while the user neither
@@ -135,7 +135,10 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
     feet = list(roles.foot)
     foot_xy = res.joint_pos[:, feet, :2]
     foot_h = res.key_height[:, 3:5]
-    sole_xy, sole_h = res.foot_points[..., :2], res.foot_point_height  # heel + toe, both feet
+    # per foot: middle of the sole, and the height of its higher end (whole sole on the floor)
+    fp, fh = res.foot_points, res.foot_point_height  # (F, 4): lheel, ltoe, rheel, rtoe
+    sole_xy = 0.5 * (fp[:, 0::2, :2] + fp[:, 1::2, :2])
+    sole_h = np.maximum(fh[:, 0::2], fh[:, 1::2])
     furn = M.furniture_penetration(res.furniture_depth)
     sm = M.smoothness(res.joint_pos, motion.fps)
     steps = M.step_lengths(foot_xy, foot_h, motion.fps, res.joint_pos[:, roles.root, :2])
@@ -149,7 +152,7 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
         "penetration_floor_max_m": float(np.maximum(-res.lowest, 0.0).max(initial=0.0)),
         "penetrate_mm": 1000.0 * M.ground_penetrate(res.lowest),
         "float_mean_m": M.ground_float(res.lowest),
-        "skate_mm": M.skate_mm(sole_xy, sole_h),
+        "skate_mm": M.skate_mm(sole_xy, sole_h, motion.fps),
         "skate_ratio": M.skate_ratio(sole_xy, sole_h, motion.fps),
         "contact_precision": cs["precision"],
         "contact_recall": cs["recall"],

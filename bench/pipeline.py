@@ -64,6 +64,14 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     motion, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest)
     notes: dict[str, Any] = {"format": info.fmt, "units": info.units,
                              "first_file_frame": info.first_frame}
+    if not keep_rest and not path.with_suffix(".labels.csv").exists():
+        from .fit_scene import glitches
+
+        lead, _ = glitches(motion)
+        if lead:  # the cgspeed files blend out of the T-pose over their first frames
+            motion = motion.drop_first(lead)
+            notes["first_file_frame"] = info.first_frame + lead
+            notes["dropped_blend_in_frames"] = lead
     if fps and abs(fps - motion.fps) > 1e-6:
         from adapter.resample import resample
 

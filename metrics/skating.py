@@ -1,8 +1,14 @@
 """Foot skating: PhysDiff Skate (mm) and the skating ratio (GMD-style, physical thresholds).
 
 Feet: ``xy`` (F, n_feet, 2) horizontal foot positions (m) and ``height`` (F, n_feet) height of the
-foot's lowest point above the floor (m). A foot is in ground contact over the frame pair
-(t, t+1) when its height is below ``contact_height`` (5 cm) in both frames.
+foot above the floor (m). The bench passes, per foot, the middle of the sole and the height of
+its *higher* end (heel or toe): a foot is in ground contact when its whole sole is within
+``contact_height`` (5 cm) of the floor, in both frames of a pair. (Taking the lower end instead
+counts every toe-off and heel-strike of a normal walk as skating: CMU walks score 0.6-0.7.)
+
+Rates: both metrics measure over a fixed time step (1/30 s by default, ``REF_FPS``), so a 30 fps
+and a 120 fps capture of the same motion give the same figures; at 30 fps this is exactly the
+adjacent-frame definition of PhysDiff (Skate) and GMD (skating ratio).
 """
 
 from __future__ import annotations
@@ -11,28 +17,26 @@ import numpy as np
 
 CONTACT_HEIGHT_M = 0.05
 SKATE_SPEED_MPS = 0.5
-SPEED_WINDOW_S = 1.0 / 30.0
+REF_FPS = 30.0
+SPEED_WINDOW_S = 1.0 / REF_FPS
 
 
-def _pairs(xy: np.ndarray, height: np.ndarray, contact_height: float
-           ) -> tuple[np.ndarray, np.ndarray]:
+def skate_mm(xy: np.ndarray, height: np.ndarray, fps: float | None = None,
+             contact_height: float = CONTACT_HEIGHT_M, ref_fps: float = REF_FPS) -> float:
+    """PhysDiff Skate (mm): mean over frame pairs and feet of c_t |xy_{t+w} - xy_t|.
+
+    c_t = 1 when the foot is in ground contact at t and t+w. Zeros (no contact) are included in
+    the mean. With ``fps`` given, w = round(fps / ref_fps) frames, i.e. mm per 1/30 s whatever the
+    capture rate; without it, w = 1 (mm per frame pair at the clip's own rate, PhysDiff's raw
+    figure).
+    """
     xy = np.asarray(xy, dtype=float)
     h = np.asarray(height, dtype=float)
-    disp = np.linalg.norm(np.diff(xy, axis=0), axis=-1)  # (F-1, n_feet) m
-    contact = (h[1:] < contact_height) & (h[:-1] < contact_height)
-    return disp, contact
-
-
-def skate_mm(xy: np.ndarray, height: np.ndarray,
-             contact_height: float = CONTACT_HEIGHT_M) -> float:
-    """PhysDiff Skate (mm): mean over frame pairs and feet of c_t |xy_{t+1} - xy_t|.
-
-    c_t = 1 when the foot is in ground contact in both frames. Zeros (no contact) are included
-    in the mean. Per frame pair, so it depends on the frame rate (mm per frame at the clip's fps).
-    """
-    if len(xy) < 2:
+    w = 1 if fps is None else max(1, int(round(fps / ref_fps)))
+    if len(xy) <= w:
         return 0.0
-    disp, contact = _pairs(xy, height, contact_height)
+    disp = np.linalg.norm(xy[w:] - xy[:-w], axis=-1)
+    contact = (h[w:] < contact_height) & (h[:-w] < contact_height)
     return float(1000.0 * np.mean(disp * contact))
 
 

@@ -47,7 +47,9 @@ def test_adapt_corridor_tps_clears_affine_collides(cmu_dir: Path, tmp_path: Path
         for f in ("avatar.bvh", "metrics.json", "frames.csv", "paths.png"):
             assert (out / f).stat().st_size > 100, f
         m = json.loads((out / "metrics.json").read_text())
-        assert m["method"] == method and m["frames"] == 277 and m["fps"] == pytest.approx(120)
+        # 278 file frames less the T-pose (frame 0) and the 3 frames that blend out of it
+        assert m["method"] == method and m["frames"] == 274 and m["fps"] == pytest.approx(120)
+        assert m["clip_notes"]["first_file_frame"] == 4
         for block in ("avatar", "user"):
             assert set(REQUIRED_BLOCK) <= set(m[block]), block
         assert m["adapter_ms_median"] > 0 and m["adapter_ms_p99"] >= m["adapter_ms_median"]
@@ -64,9 +66,11 @@ def test_adapt_output_round_trips(cmu_dir: Path, tmp_path: Path):
     assert main(["adapt", "--motion", str(cmu_dir / "09_01.bvh"), "--pair", "corridor",
                  "--out", str(out)]) == 0
     avatar = read_bvh(out / "avatar.bvh")
-    assert len(avatar) == 148  # the T-pose frame 0 is dropped, the rest adapted one to one
+    m = json.loads((out / "metrics.json").read_text())
+    # file frames from first_file_frame on, adapted one to one (T-pose and blend-in dropped)
+    assert len(avatar) == m["frames"] == 149 - m["clip_notes"]["first_file_frame"]
     rows = (out / "frames.csv").read_text().splitlines()
-    assert len(rows) == 149 and rows[0].startswith("frame,time_s")
+    assert len(rows) == len(avatar) + 1 and rows[0].startswith("frame,time_s")
     assert "importance_root" in rows[0] and "adapter_ms" in rows[0]
 
 

@@ -73,7 +73,7 @@ def test_one_row_per_clip_and_method_with_error_rows(corpus) -> None:
     assert r["75_20"]["status"] == "ok" and r["75_20"]["flavour"] == "MotionBuilder BVH"
     assert r["16_19"]["status"] == "ok" and r["16_19"]["flavour"] == "ASF-AMC"
     assert r["16_19"]["frames"] == 410 and r["16_19"]["fps"] == 120.0
-    assert r["09_01"]["frames"] == 148  # 149 file frames, T-pose dropped
+    assert r["09_01"]["frames"] == 145  # 149 file frames, T-pose and 3 blend-in frames dropped
     for bad, what in (("broken", "broken.bvh"), ("17_01", "--asf")):
         assert r[bad]["status"] == "error" and what in r[bad]["error"]
         assert "\n" not in r[bad]["error"]

@@ -106,3 +106,24 @@ def test_scene_file_rewritten_in_place_is_probed_again(tmp_path, hand_on_table):
     path.write_text(scene(table(hand[0] + 1.0)))  # same path, table moved away
     ev = evaluate(motion, motion, pair, roles_for(skel), labels)
     assert ev.summary["avatar"]["contact_recall"] == 0.0
+
+
+@pytest.mark.parametrize("clip", ["16_11.amc", "16_17.amc"])
+def test_metrics_are_rate_independent(cmu_dir, clip):
+    """A 120 fps capture and its 30 fps decimation give the same skate and jerk (issue: real data
+    in every flavour): derivatives and skate windows are taken over 1/30 s, not per frame."""
+    from adapter.roles import roles_for
+    from bench.evaluate import evaluate
+    from bench.pipeline import load_clip, load_pair_arg, place_clip
+
+    pair = load_pair_arg("lounge")
+    m = place_clip(load_clip(cmu_dir / clip), pair).motion
+    roles = roles_for(m.skeleton)
+    hi = evaluate(m, m, pair, roles).summary["user"]
+    lo = evaluate(m.slice(step=4), m.slice(step=4), pair, roles).summary["user"]
+    assert lo["jerk_mean"] == pytest.approx(hi["jerk_mean"], rel=0.10)
+    assert lo["accel_mean"] == pytest.approx(hi["accel_mean"], rel=0.10)
+    # skate is ~1 mm on these clean walks: 10 % or 0.6 mm, whichever is larger
+    assert abs(lo["skate_mm"] - hi["skate_mm"]) <= max(0.1 * hi["skate_mm"], 0.6)
+    assert abs(lo["skate_ratio"] - hi["skate_ratio"]) <= 0.02
+    assert hi["skate_ratio"] < 0.05  # a normal walk barely skates under the whole-sole contact
