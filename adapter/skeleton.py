@@ -63,7 +63,8 @@ class Skeleton:
         try:
             return self.names.index(name)
         except ValueError:
-            raise MotionError(f"no joint named {name!r} (joints: {', '.join(self.names)})") from None
+            joints = ", ".join(self.names)
+            raise MotionError(f"no joint named {name!r} (joints: {joints})") from None
 
     def children(self, j: int) -> list[int]:
         return [int(c) for c in np.nonzero(self.parents == j)[0]]

@@ -19,6 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--place", default="auto", choices=["auto", "always", "none"],
                    help="move a real clip rigidly into the local room if it does not fit as "
                    "captured (default: auto)")
+    p.add_argument("--no-physics", action="store_true",
+                   help="skip the root-residual physics check (mj_inverse), ~0.4 ms/frame")
     p.add_argument("--out", default="out/adapt", help="output folder (default: out/adapt)")
 
 
@@ -33,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
     pair = load_pair_arg(args.pair)
     clip = place_clip(clip, pair, args.place)
     roles = roles_for(clip.motion.skeleton)
-    result = adapt_clip(pair, clip, method=args.method, config=config, roles=roles)
+    result = adapt_clip(pair, clip, method=args.method, config=config, roles=roles,
+                        physics=not args.no_physics)
     out = write_outputs(result, clip, pair, roles, args.out)
     m = result.metrics
     print(f"{clip.name} in {pair.name} ({args.method}): {m['frames']} frames, "
@@ -57,6 +60,7 @@ KEY_METRICS = (
     ("locomotion_collision_frames", "locomotion collisions (frames)", "{:.0f}"),
     ("jerk_mean", "jerk mean (m/s^3)", "{:.1f}"),
     ("step_length_mean_m", "step length (m)", "{:.3f}"),
+    ("root_force_p95", "root residual force p95 (N/kg)", "{:.2f}"),
 )
 
 

@@ -21,8 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from adapter.roles import roles_for
     from tqdm import tqdm
+
+    from adapter.roles import roles_for
 
     from .cmd_adapt import format_table
     from .pipeline import adapt_clip, default_clip, write_outputs
@@ -37,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     results = {}
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for method in tqdm(methods, desc="adapting", unit="method"):
-        res = adapt_clip(pair, clip, method=method, roles=roles)
+        res = adapt_clip(pair, clip, method=method, roles=roles, physics=True)
         write_outputs(res, clip, pair, roles, out / method)
         results[method] = res.metrics
     print(format_table(results))

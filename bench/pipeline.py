@@ -139,8 +139,12 @@ def load_pair_arg(arg: str | os.PathLike):
 
 
 def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps", config=None,
-               roles=None) -> AdaptResult:
-    """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` and measure both sides."""
+               roles=None, physics: bool = False) -> AdaptResult:
+    """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` and measure both sides.
+
+    ``physics`` adds the root residual of bench.physics (force/torque MuJoCo's inverse dynamics
+    needs at the root beyond what the contacts can give, N/kg) to both blocks, ~0.4 ms/frame.
+    """
     from adapter.adapter import Adapter
     from adapter.config import AdapterConfig
     from adapter.roles import roles_for
@@ -156,7 +160,8 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     avatar, diags = adapter.run(motion, return_diagnostics=True)
     timing = np.array([d.time_ms_total for d in diags])
     targets = np.stack([d.targets_O for d in diags])
-    ev = evaluate(motion, avatar, pair, roles, labels=labels, targets=targets, timing_ms=timing)
+    ev = evaluate(motion, avatar, pair, roles, labels=labels, targets=targets, timing_ms=timing,
+                  physics=physics)
     metrics: dict[str, Any] = {
         "method": method,
         "clip": clip.name,
