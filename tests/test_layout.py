@@ -46,3 +46,13 @@ def test_ci_runs_exactly_the_readme_test_command():
     ci = (REPO / ".ci" / "run").read_text().splitlines()
     assert tests in ci
     assert any("AVATAR_ADAPT_REQUIRE_DATA=1" in line for line in ci)
+
+
+def test_ruff_is_clean():
+    """The lint configured in pyproject.toml passes on the whole tree."""
+    import shutil
+
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    r = subprocess.run([ruff, "check", "."], capture_output=True, text=True, timeout=120,
+                       cwd=REPO)
+    assert r.returncode == 0, r.stdout[-3000:]
