@@ -46,6 +46,9 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
                         help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local",
                         help="local process pool (default) or Ray tasks (optional extra)")
+    parser.add_argument("--ray-address", default=None, metavar="ADDR",
+                        help="--backend ray: an existing cluster (default: RAY_ADDRESS, else a "
+                        "private local instance with --workers CPUs)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -87,7 +90,8 @@ def run_spec(spec: SweepSpec, out: str | Path, args: argparse.Namespace,
     cells = spec.cells()
     t0 = time.perf_counter()
     rows = run_sweep(cells, out, workers=args.workers, backend=args.backend,
-                     progress=not args.no_progress, csv=csv)
+                     progress=not args.no_progress, csv=csv,
+                     ray_address=getattr(args, "ray_address", None))
     dt = time.perf_counter() - t0
     ids = {c.cell_id for c in cells}
     mine = [r for r in rows if r["cell_id"] in ids]

@@ -20,6 +20,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -421,11 +422,13 @@ def _init_worker(clips: tuple[str, ...], preload: bool) -> None:
 
 def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_cell,
               workers: int | None = None, backend: str = "local", progress: bool = True,
-              csv: bool = False) -> list[dict[str, Any]]:
+              csv: bool = False, ray_address: str | None = None) -> list[dict[str, Any]]:
     """Run the cells not yet stored in ``out_dir``, persist each, rebuild the results table.
 
-    ``workers`` defaults to all local cores; 1 runs in this process. Returns all stored rows.
-    One sweep process per ``out_dir`` at a time (a second one would redo the same cells).
+    ``workers`` defaults to all local cores; 1 runs in this process (backend ray: the CPUs of
+    the local Ray instance). ``ray_address`` (or ``RAY_ADDRESS``) points the ray backend at an
+    existing cluster instead. Returns all stored rows. One sweep process per ``out_dir`` at a
+    time (a second one would redo the same cells).
     """
     cells = list(cells)
     ids = [c.cell_id for c in cells]
@@ -439,7 +442,7 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
     bar = _bar(len(cells), len(cells) - len(todo), progress)
     try:
         if backend == "ray":
-            _run_ray(todo, out_dir, cell_fn, bar)
+            _run_ray(todo, out_dir, cell_fn, workers, ray_address, bar)
         elif backend == "local":
             _run_local(todo, out_dir, cell_fn, workers, bar)
         else:
@@ -484,22 +487,72 @@ def _run_local(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None, 
                     bar.update(1)
 
 
-def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, bar) -> None:
+def _ray_init(ray, workers: int | None, address: str | None) -> tuple[bool, str | None]:
+    """Connect to ``address`` or start a private local instance.
+
+    Returns (whether this call initialised Ray, the local instance's temp dir or None).
+
+    The local instance gets ``workers`` CPUs (None: all cores), no dashboard, worker output kept
+    out of the sweep's console, a small object store (rows are a few kB) and its own temp dir
+    under /tmp (Ray's unix sockets must fit in 107 bytes, so not under a deep OUT), removed
+    at shutdown.
+    """
+    if ray.is_initialized():  # the caller's instance or cluster: use it as it is
+        return False, None
+    if address:
+        ray.init(address=address, log_to_driver=False, logging_level="WARNING")
+        return True, None
+    temp = tempfile.mkdtemp(prefix="avatar-ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
+    ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
+             log_to_driver=False, object_store_memory=RAY_OBJECT_STORE_BYTES,
+             logging_level="WARNING", _temp_dir=temp)
+    return True, temp
+
+
+RAY_OBJECT_STORE_BYTES = 128 * 1024 * 1024  # rows are small; Ray's default is 30% of RAM
+
+
+def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None,
+             address: str | None, bar) -> None:
+    """The cells as Ray tasks; each row is persisted as soon as ``ray.wait`` reports it."""
     try:
         import ray
     except ImportError as e:
         raise SweepError("--backend ray: ray is not installed (pip install 'avatar-adapt[ray]')"
                          ) from e
-    if not ray.is_initialized():
-        ray.init(ignore_reinit_error=True, log_to_driver=False, include_dashboard=False)
-    task = ray.remote(execute_cell)
-    pending = [task.remote(cell_fn, c) for c in todo]
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        for ref in ready:
-            write_cell(out_dir, ray.get(ref))
-            if bar is not None:
-                bar.update(1)
+    if not todo:
+        return
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    started, temp = _ray_init(ray, workers, address)
+    try:
+        task = ray.remote(num_cpus=1)(execute_cell)
+        fn_ref = ray.put(cell_fn)  # shipped once, not once per cell
+        cell_of = {task.remote(fn_ref, c): c for c in todo}
+        pending = list(cell_of)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            if pending:  # collect whatever else finished meanwhile, without blocking
+                more, pending = ray.wait(pending, num_returns=len(pending), timeout=0)
+                ready += more
+            for ref in ready:
+                try:
+                    row = ray.get(ref)
+                except ray.exceptions.RayError as e:
+                    for r in pending:
+                        ray.cancel(r, force=True)
+                    c = cell_of[ref]
+                    raise SweepError(f"--backend ray: cell {c.cell_id} (size={c.size} "
+                                     f"yaw={c.yaw_deg} {c.method} {c.clip}) lost in Ray: "
+                                     f"{type(e).__name__}; finished cells are stored, rerun "
+                                     f"to resume") from e
+                write_cell(out_dir, row)
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if started:
+            ray.shutdown()
+        if temp is not None:
+            shutil.rmtree(temp, ignore_errors=True)
 
 
 def spec_dict(spec: SweepSpec) -> dict[str, Any]:

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -20,6 +24,7 @@ from bench.sweep import (
     parse_params,
     parse_range,
     read_results,
+    resolve_pair,
     run_sweep,
 )
 from bench.variants import VariantError
@@ -162,9 +167,96 @@ def test_parallel_equals_serial(tmp_path: Path) -> None:
     assert _strip(a) == _strip(b)
 
 
-def test_ray_backend(tmp_path: Path) -> None:
-    pytest.importorskip("ray", reason="ray is an optional extra (pip install 'avatar-adapt[ray]')")
-    cells = small_spec(tmp_path).cells()[:6]
-    a = run_sweep(cells, tmp_path / "a", cell_fn=fake_cell, workers=1, progress=False)
-    b = run_sweep(cells, tmp_path / "b", cell_fn=fake_cell, backend="ray", progress=False)
-    assert _strip(a) == _strip(b)
+def _ray_or_skip():
+    """ray, or a skip (a failure with AVATAR_ADAPT_REQUIRE_RAY=1) when it is not installed."""
+    try:
+        import ray
+    except ImportError:
+        if os.environ.get("AVATAR_ADAPT_REQUIRE_RAY") == "1":
+            pytest.fail("AVATAR_ADAPT_REQUIRE_RAY=1 but ray is not importable "
+                        "(pip install 'avatar-adapt[ray]')")
+        pytest.skip("ray not installed: optional extra, pip install 'avatar-adapt[ray]' "
+                    "(AVATAR_ADAPT_REQUIRE_RAY=1 turns this skip into a failure)")
+    # Ray workers cannot import this test module by name: ship its functions by value
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    return ray
+
+
+def marking_cell(mark_dir: str, cell: Cell) -> dict:
+    """fake_cell that leaves one file per call, holding the Ray cluster's CPU count."""
+    import ray
+
+    cpus = ray.cluster_resources().get("CPU", 0.0) if ray.is_initialized() else -1.0
+    fd, _ = tempfile.mkstemp(prefix=f"{cell.cell_id}.", dir=mark_dir)
+    with os.fdopen(fd, "w") as f:
+        f.write(str(cpus))
+    return fake_cell(cell)
+
+
+def _marks(mark_dir: Path) -> list[str]:
+    return sorted(p.name.split(".")[0] for p in mark_dir.iterdir())
+
+
+def test_ray_backend_equals_local_and_resumes(tmp_path: Path) -> None:
+    ray = _ray_or_skip()
+    cells = small_spec(tmp_path).cells()[:15]  # tps, beta 0.1: ok, invalid and error cells
+    assert {"ok", "invalid_variant", "error"} == {
+        r["status"] for r in run_sweep(cells, tmp_path / "local", cell_fn=fake_cell, workers=1,
+                                       progress=False)}
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    fn = functools.partial(marking_cell, str(marks))
+    out = tmp_path / "ray"
+    first = run_sweep(cells[:6], out, cell_fn=fn, workers=2, backend="ray", progress=False)
+    assert len(first) == 6 and not ray.is_initialized()  # its own instance, shut down after
+    assert {p.read_text() for p in marks.iterdir()} == {"2.0"}  # num_cpus from --workers
+    stored = {p.name: p.read_bytes() for p in (out / "cells").glob("*.json")}
+    for p in marks.iterdir():
+        p.unlink()
+    rows = run_sweep(cells, out, cell_fn=fn, workers=2, backend="ray", progress=False)
+    assert _marks(marks) == sorted(c.cell_id for c in cells[6:])  # finished cells skipped
+    assert {n: (out / "cells" / n).read_bytes() for n in stored} == stored  # and untouched
+    assert sorted(r["cell_id"] for r in rows) == sorted(c.cell_id for c in cells)
+    assert _strip(read_results(out / "results.parquet")) == _strip(
+        read_results(tmp_path / "local" / "results.parquet"))
+    for p in marks.iterdir():
+        p.unlink()
+    run_sweep(cells, out, cell_fn=fn, backend="ray", progress=False)  # all done: no cell runs
+    assert _marks(marks) == [] and not list((out / "cells").glob(".*.tmp"))
+
+
+def test_ray_backend_real_cells_on_an_existing_cluster(tmp_path: Path) -> None:
+    """Two real cells (embedded clip, corridor) through the CLI on a Ray instance started here,
+    reached by --ray-address as a lab's cluster would be: same ids and metrics as local."""
+    ray = _ray_or_skip()
+    temp = tempfile.mkdtemp(prefix="avatar-ray-test-", dir="/tmp")
+    ctx = ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
+                   object_store_memory=80 * 1024 * 1024, _temp_dir=temp)
+    try:
+        address = ctx.address_info["gcs_address"]
+        out = tmp_path / "ray"
+        env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+        proc = subprocess.run([sys.executable, "-m", "bench", "sweep", "--pair", "corridor",
+                               "--size", "0,0.1", "--backend", "ray", "--ray-address", address,
+                               "--no-progress", "--out", str(out)],
+                              env=env, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert "2 cells: ok 2" in proc.stdout, proc.stdout
+        assert ray.is_initialized() and ray.cluster_resources()["CPU"] == 2.0  # still up
+    finally:
+        ray.shutdown()
+        shutil.rmtree(temp, ignore_errors=True)
+    pair = resolve_pair("corridor")
+    cells = SweepSpec(pair=pair, sizes=(0.0, 0.1)).cells()
+    local = run_sweep(cells, tmp_path / "local", workers=1, progress=False)
+    remote = read_results(out / "results.parquet")
+    assert [r["cell_id"] for r in remote] == [r["cell_id"] for r in local]
+    assert all(r["status"] == "ok" and r["frames"] > 100 for r in remote)
+    assert _nan_equal(_strip(remote)) == _nan_equal(
+        _strip(read_results(tmp_path / "local" / "results.parquet")))  # bit-identical metrics
+
+
+def _nan_equal(rows: list[dict]) -> list[dict]:
+    """Rows with NaN (a metric undefined for the clip, e.g. no root onset) made comparable."""
+    return [{k: "NaN" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
+            for r in rows]
