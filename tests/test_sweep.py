@@ -260,3 +260,46 @@ def _nan_equal(rows: list[dict]) -> list[dict]:
     """Rows with NaN (a metric undefined for the clip, e.g. no root onset) made comparable."""
     return [{k: "NaN" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
             for r in rows]
+
+
+def watching_cell(out: str, n_others: int, watcher: str, cell: Cell) -> dict:
+    """fake_cell; the ``watcher`` cell waits (up to 30 s) until the other cells' rows are on disk,
+    and a cell at yaw 0, size 0.1 kills its worker process (a crashed node)."""
+    if cell.cell_id == watcher:
+        deadline = time.monotonic() + 30
+        while len(list(Path(out, "cells").glob("*.json"))) < n_others:
+            if time.monotonic() > deadline:
+                raise TimeoutError("rows were not persisted while the sweep ran")
+            time.sleep(0.05)
+    if cell.size == 0.1 and cell.yaw_deg == 0.0 and n_others < 0:
+        os._exit(3)
+    return fake_cell(cell)
+
+
+def test_ray_rows_persist_as_they_arrive_and_a_lost_task_is_one_error(tmp_path: Path) -> None:
+    ray = _ray_or_skip()
+    temp = tempfile.mkdtemp(prefix="avatar-ray-test-", dir="/tmp")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
+             object_store_memory=80 * 1024 * 1024, _temp_dir=temp)
+    try:
+        cells = small_spec(tmp_path).cells()[:6]
+        out = tmp_path / "watch"
+        fn = functools.partial(watching_cell, str(out), 5, cells[0].cell_id)
+        rows = run_sweep(cells, out, cell_fn=fn, backend="ray", progress=False)
+        assert ray.is_initialized()  # the caller's instance is left running
+        statuses = {r["cell_id"]: r["status"] for r in rows}
+        assert sorted(statuses.values()) == ["invalid_variant"] * 3 + ["ok"] * 3
+        assert statuses[cells[0].cell_id] == "invalid_variant"  # not error: it saw 5 rows stored
+        out = tmp_path / "crash"
+        cells = small_spec(tmp_path).cells()[3:12]  # tps beta 0.1, sizes -0.3..0.1
+        crash = next(c for c in cells if c.size == 0.1 and c.yaw_deg == 0.0)
+        fn = functools.partial(watching_cell, str(out), -1, "")
+        with pytest.raises(SweepError, match=f"cell {crash.cell_id} .*lost in Ray.*rerun"):
+            run_sweep(cells, out, cell_fn=fn, backend="ray", progress=False)
+        stored = {p.stem for p in (out / "cells").glob("*.json")}
+        assert crash.cell_id not in stored and stored <= {c.cell_id for c in cells}
+        rows = run_sweep(cells, out, cell_fn=fake_cell, backend="ray", progress=False)
+        assert sorted(r["cell_id"] for r in rows) == sorted(c.cell_id for c in cells)  # resumed
+    finally:
+        ray.shutdown()
+        shutil.rmtree(temp, ignore_errors=True)
