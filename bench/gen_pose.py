@@ -167,6 +167,7 @@ class Poser:
     """Turns PoseTargets into local joint quaternions for one skeleton (precomputed rest data)."""
 
     PELVIS_SHARE = 0.35  # fraction of the trunk lean taken at the hip joints (pelvis pitch)
+    HAND_CONTACT_PITCH_DEG = 14.0  # fingers below the wrist for a hand resting on a surface
 
     def __init__(self, skeleton: Skeleton) -> None:
         self.sk = skeleton
@@ -260,9 +261,10 @@ class Poser:
             R_parent = R_w[:, sk.parents[sh]]
             R_loc[:, sh] = np.swapaxes(R_parent, -1, -2) @ Ru
             R_loc[:, el] = np.swapaxes(Ru, -1, -2) @ Rf
-            # a hand in contact turns flat: palm down, fingers forward, tipped up 6 degrees
+            # a hand in contact turns palm down, fingers forward and tipped down (the fingers
+            # touch the surface while the wrist stays a forearm radius above it)
             rest_ang = np.arctan2(self.rest_hand_dir[s][1], self.rest_hand_dir[s][0])
-            tip = rot_y(-side * np.deg2rad(6.0))
+            tip = rot_y(side * np.deg2rad(self.HAND_CONTACT_PITCH_DEG))
             R_flat = rot_z(t.heading - rest_ang) @ tip
             rel = mat_to_rotvec(np.swapaxes(Rf, -1, -2) @ R_flat)
             w_rot = np.clip(2 * t.hand_w[:, s], 0, 1)  # flat before the hand lands

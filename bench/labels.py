@@ -8,8 +8,10 @@ Geometry behind a label (what "in contact" means, checked by the generator and t
 - foot: the lowest sole point (heel or toe tip, see bench.skeletons) minus the sole radius
   is within 2 cm of the surface;
 - root: pelvis on a seat: |pelvis height above the seat top - PELVIS_SEAT_CLEARANCE| < 2 cm,
-  with the pelvis over the seat (PELVIS_SEAT_CLEARANCE = 0.10 m, the sitting pelvis joint
-  height above the seat surface).
+  with the pelvis over the seat (PELVIS_SEAT_CLEARANCE = 0.135 m, the sitting pelvis joint
+  height above the seat surface: the probe's pelvis capsules (bench.avatar_model BodyShape,
+  radius 0.08 m around the hip joints 0.05 m below the pelvis joint) rest on the seat with
+  5 mm to spare, so a seated user touches the seat without sinking into it).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from bench.errors import BenchError
 KEY_JOINTS = ("root", "lhand", "rhand", "lfoot", "rfoot")
 COLUMNS = ("frame", "time", "action") + KEY_JOINTS
 CONTACT_TOL = 0.02  # m
-PELVIS_SEAT_CLEARANCE = 0.10  # m
+PELVIS_SEAT_CLEARANCE = 0.135  # m (pelvis capsule 0.08 + hip joint drop 0.05 + 5 mm)
 
 
 @dataclass(frozen=True, eq=False)

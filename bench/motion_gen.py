@@ -38,7 +38,9 @@ from bench.labels import CONTACT_TOL, PELVIS_SEAT_CLEARANCE, Labels
 from bench.skeletons import (
     ANKLE_HEIGHT,
     HEEL_OFFSET,
+    HEEL_PIVOT,
     SOLE_RADIUS,
+    TOE_PIVOT,
     TOE_TIP_OFFSET,
     cmu_skeleton,
 )
@@ -62,15 +64,21 @@ class Gait:
     ramp: float  # s, speed-up and slow-down time
     swing_lag: float = 0.12  # fraction of the swing before (and after) the foot moves forward
     rise: float = 0.3  # fraction of the swing to lift the foot (and to set it down)
+    heel_off: float = 0.0  # rad, toe-down foot pitch at toe-off (foot rolled over its toe edge)
+    heel_strike: float = 0.0  # rad, toe-up foot pitch at heel strike (rolled onto its heel)
+    roll_time: float = 0.4  # fraction of the stance spent rolling over the toe before toe-off
+    plant: float = 0.5  # a foot lands where the pelvis will be this far into the stance
 
     @property
     def speed(self) -> float:
         return self.step_length * self.cadence
 
 
-WALK = Gait(0.66, 1.9, 0.56, 0.10, 0.06, 0.30, 0.045, 0.012, 0.8)
-RUN = Gait(1.15, 2.8, 0.36, 0.16, 0.20, 0.45, 0.07, 0.02, 1.0, 0.05, 0.25)
-STEP_IN_PLACE = Gait(0.3, 1.8, 0.6, 0.10, 0.0, 0.0, 0.0, 0.0, 0.5)
+WALK = Gait(0.66, 1.9, 0.56, 0.10, 0.06, 0.30, 0.012, 0.018, 0.8, heel_off=0.5,
+            heel_strike=0.25, plant=0.4)
+RUN = Gait(1.15, 2.8, 0.36, 0.16, 0.20, 0.45, 0.05, 0.02, 1.0, 0.08, 0.25, heel_off=0.6,
+           heel_strike=0.1, roll_time=0.5, plant=0.42)
+STEP_IN_PLACE = Gait(0.3, 2.2, 0.55, 0.08, 0.0, 0.0, 0.0, 0.0, 0.5)
 
 
 @dataclass(frozen=True)
@@ -81,12 +89,13 @@ class GenConfig:
     stance_half_width: float = 0.09
     plan_clearance: float = 0.45  # footprints grown by this for path planning
     body_radius: float = 0.2  # the walking pelvis path keeps this from every footprint
-    turn_rate: float = 2.6  # rad/s, turning on the spot
+    turn_rate: float = 2.8  # rad/s (160 deg/s), mean rate turning on the spot
     lateral_acc: float = 0.6  # m/s^2, walking slows in curves to keep v^2 kappa below this
     sit_time: float = 1.5
     seat_stand_dist: float = 0.45  # pelvis in front of the seat centre before sitting
     table_stand_dist: float = 0.22  # pelvis from the table edge when touching it
-    hand_clearance: float = 0.012  # hand joint above the surface it rests on
+    hand_clearance: float = 0.045  # wrist above the surface: the probe's forearm capsule
+    # (radius 0.04) rests on it, the hand capsule (fingers tipped down) touches it
     reach_margin: float = 0.985  # planted legs at most this fraction of full length
     seated_lean: float = 0.25
     touch_lean: float = 0.6
@@ -190,6 +199,8 @@ class _Seg:
     hand_world: np.ndarray
     contact: list[list[str]]  # (n, 5) intended contacts
     boundary: bool = True  # its first frame is a transition between actions
+    foot_pitch: np.ndarray | None = None  # (n, 2) toe-down pitch about the sole's edge, rad
+    swing_w: np.ndarray | None = None  # (n, 2) 0 foot held on a surface .. 1 mid-swing
 
 
 @dataclass
@@ -204,6 +215,7 @@ class _State:
     hand_world: np.ndarray  # (2, 3)
     seated_on: str = ""
     contact: tuple[str, str, str, str, str] = ("", "", "", "", "")
+    foot_pitch: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
 class _Builder:
@@ -238,13 +250,16 @@ class _Builder:
         return _Seg(action, np.repeat(st.xy[None], n, 0), np.full(n, st.z),
                     np.full(n, st.heading), np.full(n, st.lean), np.repeat(st.feet[None], n, 0),
                     np.repeat(st.foot_yaw[None], n, 0), np.repeat(st.hand_w[None], n, 0),
-                    np.repeat(st.hand_world[None], n, 0), [list(st.contact) for _ in range(n)])
+                    np.repeat(st.hand_world[None], n, 0), [list(st.contact) for _ in range(n)],
+                    foot_pitch=np.repeat(st.foot_pitch[None], n, 0))
 
     def _end_state(self, st: _State, seg: _Seg) -> _State:
         return replace(st, xy=seg.xy[-1].copy(), heading=float(seg.heading[-1]),
                        z=float(seg.z[-1]), lean=float(seg.lean[-1]), feet=seg.ankle[-1].copy(),
                        foot_yaw=seg.foot_yaw[-1].copy(), hand_w=seg.hand_w[-1].copy(),
-                       hand_world=seg.hand_world[-1].copy(), contact=tuple(seg.contact[-1]))
+                       hand_world=seg.hand_world[-1].copy(), contact=tuple(seg.contact[-1]),
+                       foot_pitch=(np.zeros(2) if seg.foot_pitch is None
+                                   else seg.foot_pitch[-1].copy()))
 
     def push(self, st: _State, seg: _Seg) -> _State:
         self.segs.append(seg)
@@ -284,7 +299,7 @@ class _Builder:
             dh = float(_wrap(h1 - st.heading))
             if abs(dh) < 1e-3:
                 return st
-            Tm = max(0.8, abs(dh) / c.turn_rate + 0.4)
+            Tm = max(0.6, abs(dh) / c.turn_rate + 0.15)
             gait = STEP_IN_PLACE
         n_max = int(np.ceil((Tm + 4.0 / gait.cadence + 1.0) * fps))
         tau = np.arange(n_max) / fps
@@ -330,7 +345,7 @@ class _Builder:
             i += 1
             if done[f]:
                 continue
-            tc = b + D / 2
+            tc = b + gait.plant * D
             p1, y1 = target(f, min(tc, Tm))
             y1 = cur_y[f] + float(_wrap(y1 - cur_y[f]))
             if np.linalg.norm(p1 - cur_p[f]) > 0.01 or abs(y1 - cur_y[f]) > 0.05:
@@ -355,13 +370,48 @@ class _Builder:
                 after = u >= 1
                 ankle[after, f] = (*p1, ANKLE_HEIGHT)
                 foot_yaw[after, f] = y1
+        pitch = self._roll(swings, tau, gait, D, Tsw)
+        swing_w = np.zeros((n, 2))
+        for f in (0, 1):
+            for a, b, *_ in swings[f]:
+                u = (tau - a) / (b - a)
+                m = (u > 0) & (u < 1)
+                swing_w[m, f] = smooth5(u[m] / 0.3) * smooth5((1 - u[m]) / 0.2)
         t_mid = t_lift + Tsw + D / 2
         z = (c.stand_height - gait.height_drop * ramp
              + gait.bob * ramp * np.cos(2 * np.pi * (tau - t_mid) / T))
         lean = gait.lean * ramp
         seg = _Seg(action, xy, z, heading, lean, ankle, foot_yaw, np.zeros((n, 2)),
-                   np.zeros((n, 2, 3)), [[""] * 5 for _ in range(n)])
+                   np.zeros((n, 2, 3)), [[""] * 5 for _ in range(n)], foot_pitch=pitch,
+                   swing_w=swing_w)
         return self.push(st, seg)
+
+    @staticmethod
+    def _roll(swings: list[list[tuple[float, float, np.ndarray, np.ndarray, float, float]]],
+              tau: np.ndarray, gait: Gait, D: float, Tsw: float) -> np.ndarray:
+        """Foot pitch (n, 2): heel-off (the foot rolls over its toe edge in the last
+        ``roll_time`` of the stance, up to ``heel_off`` at toe-off), unrolling in the first 45 %
+        of the swing; toe up to ``heel_strike`` over the last 40 % of the swing, rolling flat on
+        the heel in the first 0.12 s of the stance. The rolled edge stays put (bench.skeletons
+        TOE_PIVOT / HEEL_PIVOT), so the planted point never slides."""
+        pitch = np.zeros((len(tau), 2))
+        t_roll = gait.roll_time * D
+        for f in (0, 1):
+            prev_land = -np.inf
+            for a, b, *_ in swings[f]:
+                ho = gait.heel_off if a - max(prev_land, 0.0) > 0.6 * t_roll + 0.12 else 0.0
+                t0 = max(a - t_roll, prev_land + 0.12, 0.0)
+                if ho > 0 and a > t0:
+                    m = (tau >= t0) & (tau < a)
+                    pitch[m, f] += ho * smooth5((tau[m] - t0) / (a - t0))
+                u = (tau - a) / (b - a)
+                m = (u >= 0) & (u < 1)
+                pitch[m, f] += (ho * (1 - smooth5(u[m] / 0.45))
+                                - gait.heel_strike * smooth5((u[m] - 0.6) / 0.4))
+                m = (tau >= b) & (tau < b + 0.12)
+                pitch[m, f] -= gait.heel_strike * (1 - smooth5((tau[m] - b) / 0.12))
+                prev_land = b
+        return pitch
 
     def walk_to(self, st: _State, goal: np.ndarray, k: int, gait: Gait, action: str,
                 approach: np.ndarray | None = None, heading_end: float | None = None,
@@ -635,26 +685,67 @@ def _concat(segs: list[_Seg]) -> tuple[dict[str, np.ndarray], list[str], list[li
                                           np.ndarray]:
     keys = ("xy", "z", "heading", "lean", "ankle", "foot_yaw", "hand_w", "hand_world")
     out = {k: np.concatenate([getattr(s, k) for s in segs]) for k in keys}
+    out["foot_pitch"] = np.concatenate([np.zeros((len(s.z), 2)) if s.foot_pitch is None
+                                        else s.foot_pitch for s in segs])
+    out["swing_w"] = np.concatenate([np.zeros((len(s.z), 2)) if s.swing_w is None
+                                     else s.swing_w for s in segs])
     actions = [s.action for s in segs for _ in range(len(s.z))]
     contact = [row for s in segs for row in s.contact]
     starts = np.cumsum([0] + [len(s.z) for s in segs[:-1]])
     return out, actions, contact, starts
 
 
+def rolled_ankle(ankle: np.ndarray, yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """Ankle positions (F, 2, 3) of feet pitched by ``pitch`` (toe down > 0) about their toe
+    edge (TOE_PIVOT) or, toe up (< 0), about their heel edge (HEEL_PIVOT); ``ankle`` holds the
+    flat-foot ankle positions, so the edge on the floor keeps its flat-foot place."""
+    cf = np.where(pitch > 0, TOE_PIVOT[0], -HEEL_PIVOT[0])  # pivot forward of the ankle
+    cz = np.where(pitch > 0, TOE_PIVOT[1], HEEL_PIVOT[1])  # pivot height rel. ankle (< 0)
+    c, s_ = np.cos(pitch), np.sin(pitch)
+    # ankle - pivot = Rot(pitch) (-c), Rot taking forward (1, 0) to (cos, -sin)
+    df = cf - (cf * c + cz * s_)
+    dz = cz - (-cf * s_ + cz * c)
+    out = ankle.copy()
+    out[..., :2] += df[..., None] * _fwd(yaw)
+    out[..., 2] += dz
+    return out
+
+
+def _soft_reach(ankle: np.ndarray, hips: np.ndarray, free: np.ndarray, leg: float,
+                soft: float = 0.94) -> np.ndarray:
+    """Swinging ankle targets (weight ``free`` (F, 2) in [0, 1]) pulled toward the hip past
+    ``soft`` x ``leg``:
+    distance ds + (leg - ds)(1 - exp(-(d - ds)/(leg - ds))), so a foot reaching ahead of the
+    body ends short of its target smoothly instead of the IK snapping the knee straight."""
+    v = ankle - hips
+    d = np.linalg.norm(v, axis=-1)
+    ds = soft * leg
+    d_s = np.where(d > ds, ds + (leg - ds) * (1 - np.exp(-(d - ds) / (leg - ds))), d)
+    scale = 1.0 + free * (d_s / np.maximum(d, 1e-9) - 1.0)
+    return hips + v * scale[..., None]
+
+
 def _reach_limited(z: np.ndarray, hips_rel: np.ndarray, xy: np.ndarray, ankle: np.ndarray,
-                   leg: float, fps: float) -> np.ndarray:
-    """Pelvis heights never above what keeps both ankles within ``leg`` of the hip joints.
+                   leg: float, fps: float, held: np.ndarray | None = None) -> np.ndarray:
+    """Pelvis heights never above what keeps the ankles within ``leg`` of the hip joints
+    (only the ``held`` (F, 2) ones: feet on a surface; swinging feet may fall short).
 
     The deficit (nominal minus reachable) is dilated and Gaussian-smoothed (sigma 0.04 s,
     support inside the dilation window), so the lowered curve is smooth and below the limit.
     """
     hip_xy = xy[:, None, :] + hips_rel[:, :, :2]
     dxy2 = np.sum((hip_xy - ankle[:, :, :2]) ** 2, axis=-1)
-    if (dxy2 > leg * leg).any():
-        f = int(np.argwhere(dxy2 > leg * leg)[0, 0])
+    far = dxy2 > leg * leg
+    if held is not None:
+        far &= held
+    if far.any():
+        f = int(np.argwhere(far)[0, 0])
         raise BenchError(f"generated frame {f}: a foot is {np.sqrt(dxy2.max()):.2f} m from its "
                          f"hip horizontally (leg {leg:.2f} m): step too long")
-    zmax = (ankle[:, :, 2] + np.sqrt(leg * leg - dxy2) - hips_rel[:, :, 2]).min(axis=1)
+    zmax = ankle[:, :, 2] + np.sqrt(np.maximum(leg * leg - dxy2, 0.0)) - hips_rel[:, :, 2]
+    if held is not None:
+        zmax = np.where(held, zmax, np.inf)
+    zmax = zmax.min(axis=1)
     deficit = np.maximum(z - (zmax - 0.002), 0.0)
     sigma = 0.03 * fps
     half = int(np.ceil(4 * sigma))
@@ -705,6 +796,23 @@ def contact_measures(scene: Any, skeleton: Skeleton, motion_pos: np.ndarray,
                 d = obj.signed_distance(sole[fr, s].reshape(-1, 3)).reshape(-1, 2) - SOLE_RADIUS
                 out[fr, 3 + s] = np.abs(d.min(axis=1))
     return out
+
+
+def _probe_agrees(scene: Any, motion: Motion, intended: list[list[str]]) -> np.ndarray | None:
+    """(F, 5) True where the MuJoCo probe (the bench's judge, bench.probe) finds the key joint's
+    body within CONTACT_TOL of its intended object; None when the scene has no MJCF model."""
+    if getattr(scene, "xml", None) is None:
+        return None
+    from adapter.roles import roles_for
+    from bench.evaluate import probe_for
+
+    res = probe_for(scene, motion.skeleton, roles_for(motion.skeleton)).measure_motion(motion)
+    names = np.array(intended, dtype=object)
+    ok = np.zeros(names.shape, bool)
+    for i, obj in enumerate(res.object_names):
+        m = names == obj
+        ok[m] = res.key_dist[:, :, i][m] < CONTACT_TOL
+    return ok
 
 
 def generate(scene: Any, script: Script | list[dict[str, Any]] | str | Path | None = None,
@@ -771,11 +879,17 @@ def generate(scene: Any, script: Script | list[dict[str, Any]] | str | Path | No
     st = b.push(st, b._static(st, int(0.3 * fps), "idle" if not st.seated_on else "seated"))
 
     ch, actions, intended, _ = _concat(b.segs)
+    # a swinging foot may be out of reach (the IK leaves it short, in the air); a foot on the
+    # floor or on an object must be reached
+    free = ch["swing_w"]  # smooth hand-over between the reach limit and the soft swing reach
+    held = free < 0.5
+    ch["ankle"] = rolled_ankle(ch["ankle"], ch["foot_yaw"], ch["foot_pitch"])
     heading, lean = ch["heading"], ch["lean"]
     hips_rel = (b.poser.hip_positions(np.zeros((len(heading), 3)), heading, lean))
     leg = cfg.reach_margin * poser.leg_length
     root = np.concatenate([ch["xy"], ch["z"][:, None]], axis=1)
-    root[:, 2] = _reach_limited(ch["z"], hips_rel, ch["xy"], ch["ankle"], leg, fps)
+    root[:, 2] = _reach_limited(ch["z"], hips_rel, ch["xy"], ch["ankle"], leg, fps, held)
+    ch["ankle"] = _soft_reach(ch["ankle"], root[:, None, :] + hips_rel, free, leg)
     # arm swing and shoulder twist from each foot's offset along the heading
     fwd = _fwd(heading)
     rel = np.einsum("fsa,fa->fs", ch["ankle"][:, :, :2] - ch["xy"][:, None], fwd)
@@ -786,13 +900,14 @@ def generate(scene: Any, script: Script | list[dict[str, Any]] | str | Path | No
         hand_rel[:, s] = np.stack([np.full(F, 0.025 * side), 0.02 - fswing,
                                    -0.52 + 0.8 * fswing**2], axis=1)
     twist = 0.25 * (rel[:, 0] - rel[:, 1])
-    targets = PoseTargets(root, heading, lean, ch["ankle"], ch["foot_yaw"], np.zeros((F, 2)),
+    targets = PoseTargets(root, heading, lean, ch["ankle"], ch["foot_yaw"], ch["foot_pitch"],
                           hand_rel, ch["hand_world"], ch["hand_w"], twist)
     quats, root_pos = poser.solve(targets)
     motion = Motion(skeleton, fps, root_pos, quats, f"generated:{getattr(scene, 'name', '')}")
-    pos, rot = fk(skeleton, root_pos, quats)
-    meas = contact_measures(scene, skeleton, pos, rot, intended)
-    ok = meas < CONTACT_TOL * 0.75
+    ok = _probe_agrees(scene, motion, intended)
+    if ok is None:  # no MJCF behind the scene: the joint-centre definitions of bench.labels
+        pos, rot = fk(skeleton, root_pos, quats)
+        ok = contact_measures(scene, skeleton, pos, rot, intended) < CONTACT_TOL * 0.75
     contacts = tuple(tuple(n if ok[i, j] else "" for j, n in enumerate(row))
                      for i, row in enumerate(intended))
     return motion, Labels(fps, tuple(actions), contacts)

@@ -24,6 +24,12 @@ ANKLE_HEIGHT = 0.08  # m, ankle joint above the floor with the foot flat
 SOLE_RADIUS = 0.02  # m, heel / toe-tip points above the floor with the foot flat
 HEEL_OFFSET = np.array([0.0, 0.04, -(ANKLE_HEIGHT - SOLE_RADIUS)])  # from the ankle, rest frame
 TOE_TIP_OFFSET = np.array([0.0, -0.16, -(ANKLE_HEIGHT - SOLE_RADIUS)])  # from the ankle
+# Edges a rigid foot rolls over (forward of the ankle, height relative to the ankle), m: the
+# front and back bottom edges of the probe's foot boxes (bench.avatar_model BodyShape: toe box
+# 0.04 beyond the toe tip, heel 0.05 behind the ankle, sole ANKLE_HEIGHT below it), so a foot
+# rolled about them never dips into the floor.
+TOE_PIVOT = np.array([-TOE_TIP_OFFSET[1] + 0.04, -ANKLE_HEIGHT])
+HEEL_PIVOT = np.array([0.05, -ANKLE_HEIGHT])  # (behind the ankle, height)
 
 
 def _build(rows: list[tuple[str, str | None, tuple[float, float, float]]],
