@@ -92,12 +92,13 @@ class GenConfig:
     turn_rate: float = 2.8  # rad/s (160 deg/s), mean rate turning on the spot
     lateral_acc: float = 0.6  # m/s^2, walking slows in curves to keep v^2 kappa below this
     sit_time: float = 1.5
-    seat_stand_dist: float = 0.45  # pelvis in front of the seat centre before sitting
+    seat_stand_dist: float = 0.52  # pelvis in front of the seat centre before sitting
     table_stand_dist: float = 0.22  # pelvis from the table edge when touching it
     hand_clearance: float = 0.045  # wrist above the surface: the probe's forearm capsule
     # (radius 0.04) rests on it, the hand capsule (fingers tipped down) touches it
     reach_margin: float = 0.985  # planted legs at most this fraction of full length
     seated_lean: float = 0.25
+    seated_heel_raise: float = 0.35  # rad, seated feet rolled onto their toes (knees up)
     touch_lean: float = 0.6
     reach_time: float = 0.9
     walk: Gait = WALK
@@ -501,6 +502,9 @@ class _Builder:
         seg.xy = st.xy + (seat[:2] - st.xy) * S[:, None]
         seg.z = st.z + (z_seat - st.z) * S
         seg.lean = c.seated_lean * S + 0.45 * bump(u)
+        # heels up (feet rolled onto their toe edges): the knees rise, so the thighs clear the
+        # seat's front edge (the probe's thigh capsules have radius 0.07 m)
+        seg.foot_pitch = st.foot_pitch + (c.seated_heel_raise - st.foot_pitch) * S[:, None]
         w = smooth5((u - 0.35) / 0.55)
         seg.hand_w = np.stack([w, w], axis=1)
         seg.hand_world[:] = targets
@@ -526,12 +530,14 @@ class _Builder:
         seg.xy = st.xy + (stand_xy - st.xy) * S[:, None]
         seg.z = st.z + (c.stand_height - st.z) * S
         seg.lean = st.lean * (1 - S) + 0.45 * bump(u)
+        seg.foot_pitch = st.foot_pitch * (1 - S)[:, None]
         w = 1 - smooth5(u / 0.55)
         seg.hand_w = st.hand_w[None] * w[:, None]
         name = st.seated_on
         seg.contact = [[name, name, name, "", ""] for _ in range(n)]
         st = self.push(st, seg)
-        st = replace(st, seated_on="", lean=0.0, hand_w=np.zeros(2), contact=("",) * 5)
+        st = replace(st, seated_on="", lean=0.0, hand_w=np.zeros(2), contact=("",) * 5,
+                     foot_pitch=np.zeros(2))
         return st
 
     def _table_approach(self, st: _State, obj: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -194,6 +194,8 @@ def _gait_numbers(motion):
 
 
 STRAIGHT = [{"type": "walk", "to": [4.55, 1.9]}]
+STRAIGHT_SCRIPT = parse_script({"start": {"pos": [0.45, 1.9], "heading_deg": 0},
+                                "action": STRAIGHT})
 
 
 @pytest.mark.parametrize("kind", ["walk", "run"])
@@ -326,3 +328,48 @@ def test_cli_generate(tmp_path):
     assert len(labels) == m.n_frames and m.skeleton.n_joints == 24
     assert labels.in_contact("root").any()  # the default script sits on each chair
     assert main(["generate", "--scene", str(tmp_path / "nope.xml"), "--out", str(out)]) == 2
+
+
+def test_default_clip_physical_by_the_probe(clip):
+    """The MuJoCo probe (bench.evaluate, the bench's judge) on the user's own clip: contact
+    without interpenetration, no skating, labels that match the geometry."""
+    from adapter.roles import roles_for
+    from bench.evaluate import evaluate
+
+    motion, labels, pair = clip
+    u = evaluate(motion, motion, pair, roles_for(motion.skeleton), labels).summary["user"]
+    assert u["penetration_furniture_max_m"] <= 0.015
+    assert u["penetration_floor_max_m"] < 0.005 and u["skate_ratio"] == 0.0
+    assert u["contact_precision"] >= 0.95 and u["contact_recall"] >= 0.95
+    assert u["contact_frames"] > 500 and u["locomotion_collision_frames"] == 0
+
+
+def test_walk_keeps_legs_near_straight(office):
+    """Heel-off / heel-strike: the walking pelvis stays 0.87-0.95 m (standing 0.935) with a
+    2-6 cm vertical oscillation; the stance foot pitches over its toe edge before toe-off."""
+    m, _ = generate(office.local, STRAIGHT_SCRIPT)
+    z = m.root_pos[:, 2]
+    speed = np.linalg.norm(np.gradient(m.root_pos[:, :2], axis=0), axis=1) * m.fps
+    cruise = speed > 0.9 * speed.max()
+    assert cruise.sum() > 150
+    assert 0.87 < z[cruise].min() and z[cruise].max() < 0.95, (z[cruise].min(), z[cruise].max())
+    assert 0.02 < np.ptp(z[cruise]) < 0.06
+    edges = _edges(m)
+    heel_up = edges[:, :, 0, 2] > 0.05  # heel edge 5 cm up while the toe edge is planted
+    toe_down = edges[:, :, 1, 2] < 1e-3
+    assert (heel_up & toe_down).sum() > 0.2 * m.fps
+
+
+def test_turns_at_human_rates(clip):
+    """Turning on the spot: mean yaw rate 90-180 deg/s over each turn segment."""
+    from adapter.rotations import quat_to_mat
+
+    motion, labels, _ = clip
+    R = quat_to_mat(motion.rotations[:, 0])
+    yaw = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    acts = np.array(labels.actions)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], (acts == "turn").astype(int), [0]])))
+    rates = [np.degrees(abs(yaw[b - 1] - yaw[a])) / ((b - a) / motion.fps)
+             for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    assert len(rates) >= 2
+    assert all(90.0 <= r <= 180.0 for r in rates), rates
