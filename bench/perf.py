@@ -58,6 +58,9 @@ def machine() -> str:
 
 
 def bench_fk(motion) -> dict[str, float]:
+    """FK three ways: the numpy reference on one frame and on the whole clip (analysis), and the
+    adapter's numba hot path (quaternions -> matrices -> positions into preallocated buffers)."""
+    from adapter.kinematics import fk_into, quats_to_mats
     from adapter.skeleton import fk
 
     sk = motion.skeleton
@@ -65,7 +68,20 @@ def bench_fk(motion) -> dict[str, float]:
     t0 = time.perf_counter()
     fk(sk, motion.root_pos, motion.rotations)
     clip_s = time.perf_counter() - t0
-    return {"fk_one_frame_us": one, "fk_clip_frames_per_s": len(motion) / clip_s}
+    J = sk.n_joints
+    Rl, pos, Rw = np.empty((J, 3, 3)), np.empty((J, 3)), np.empty((J, 3, 3))
+    q0 = np.ascontiguousarray(motion.rotations[0])
+    parents, offsets = sk.parents.astype(np.int64), np.ascontiguousarray(sk.offsets)
+
+    def hot() -> None:
+        quats_to_mats(q0, Rl)
+        fk_into(parents, offsets, motion.root_pos[0], Rl, pos, Rw)
+
+    hot_us = per_call_us(hot)
+    ref = fk(sk, motion.root_pos[0], motion.rotations[0])[0]
+    assert np.allclose(pos, ref, atol=1e-9), "numba FK disagrees with the reference"
+    return {"fk_one_frame_us": one, "fk_clip_frames_per_s": len(motion) / clip_s,
+            "fk_numba_one_frame_us": hot_us}
 
 
 def bench_probe(motion, pair) -> dict[str, float]:
@@ -128,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
 
     print("\n== forward kinematics ==")
     fkres = bench_fk(office_clip.motion)
-    print(f"  one frame {fkres['fk_one_frame_us']:.1f} us; whole clip "
+    print(f"  one frame: numpy {fkres['fk_one_frame_us']:.1f} us, numba hot path "
+          f"{fkres['fk_numba_one_frame_us']:.1f} us; whole clip (numpy, vectorised) "
           f"{fkres['fk_clip_frames_per_s']:.0f} frames/s "
           f"({office_clip.motion.skeleton.n_joints} joints)")
     out["fk"] = fkres

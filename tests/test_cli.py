@@ -126,3 +126,15 @@ def test_demo_runs_three_methods(tmp_path: Path, capsys):
         assert (out / m / "avatar.bvh").exists() and (out / m / "paths.png").exists()
     # the paper's method keeps the user's contacts in the remote room; the naive copy loses them
     assert summary["tps"]["avatar"]["contact_recall"] > summary["naive"]["avatar"]["contact_recall"]
+
+
+def test_perf_benchmark_runs_and_writes_its_keys(cmu_dir, tmp_path, capsys):
+    """The benchmark itself must keep working (its figures go in README); no timing asserted."""
+    out = tmp_path / "perf.json"
+    assert main(["perf", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median"):
+        assert d[k] > 0
+    assert d["adapter_ms_p99"] >= d["adapter_ms_median"]
+    assert d["walk"]["frames"] > 200 and d["fk"]["fk_numba_one_frame_us"] > 0
+    assert "p99" in capsys.readouterr().out
