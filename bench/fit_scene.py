@@ -6,13 +6,15 @@ sustained contacts and builds a local room in which they are real and the motion
 - a foot held still above the floor (a stance on a raised surface, as in 03_01/03_02) -> a box
   whose top is ``surface_gap`` below the lowest still foot point of those stances;
 - a hand held still at surface height (0.45-1.3 m), away from the body -> a table top under it;
-- the pelvis low and static (sitting) -> a chair whose seat top is PELVIS_SEAT_CLEARANCE below
-  the pelvis (bench.labels);
+- the pelvis low and static (sitting) -> a chair whose seat top is ``volume_gap`` below the
+  pelvis's body volume (the probe's pelvis capsules, bench.avatar_model BodyShape);
 - a walk or run over >= 1.5 m -> two obstacle boxes either side of the middle of the root path at
   ``clearance`` (horizontal distance from the pelvis path to the box, the corridor of Fig. 13).
 
-Each piece of furniture is shrunk face by face until no joint or End Site of the clip is more than
-``penetration_tol`` inside it (contact points are kept on it). ``write_pair`` writes local.xml and
+Each piece of furniture is shrunk face by face until the clip's body volume (spheres along the
+MuJoCo probe's capsule bones, same radii, see ``_Body``) is nowhere more than ``penetration_tol``
+inside it (contact points are kept on it); a table top sits under the hand's volume (forearm and
+hand capsules), not under the wrist joint. ``write_pair`` writes local.xml and
 remote.xml (room 10 % larger, objects moved with it) with cp.NAME.K sites and cp.floor.K (room
 corners + footprint corners) per mjcf_scenes/README.md, plus the grounded clip and its labels.
 """
@@ -21,13 +23,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from adapter.skeleton import Motion, end_site_positions, fk
+from bench.avatar_model import BodyShape, _bone_radii, _hand_tip
 from bench.errors import BenchError
-from bench.labels import KEY_JOINTS, PELVIS_SEAT_CLEARANCE, Labels
+from bench.labels import KEY_JOINTS, Labels
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,9 @@ class FitConfig:
     obstacle_size: tuple[float, float, float] = (0.6, 0.6, 1.0)
     min_path: float = 1.5  # m of root travel for walking obstacles
     margin: float = 0.08  # m, furniture extends this beyond the contact points
-    penetration_tol: float = 0.005  # m, body points allowed this deep inside fitted furniture
+    penetration_tol: float = 0.008  # m, body volume allowed this deep inside fitted furniture
+    volume_gap: float = 0.004  # m, a fitted table top / seat below the resting body volume
+    cushion_sink: float = 0.007  # m, body coming down onto a seat may sink this far into it
     room_margin: float = 1.0
     remote_scale: float = 1.1
     remote_shift: tuple[float, float] = (0.15, -0.1)
@@ -162,24 +168,72 @@ def _runs(mask: np.ndarray, min_len: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(s, e, strict=True) if b - a + 1 >= min_len]
 
 
-class _Body:
-    """FK of a clip once: joints + End Sites (F, N, 3), feet points per side, roles."""
+def _chain(skel: Any, top: int, bottom: int) -> list[int]:
+    """Joints below ``top`` down to ``bottom`` (bones top -> ... -> bottom, by end joint)."""
+    out = []
+    j = bottom
+    while j != top and j >= 0:
+        out.append(j)
+        j = int(skel.parents[j])
+    return out[::-1]
 
-    def __init__(self, motion: Motion) -> None:
+
+class _Body:
+    """FK of a clip once: joints + End Sites (F, N, 3), feet points per side, roles, and the
+    body volume as the MuJoCo probe sees it: sphere centres along each capsule bone of
+    bench.avatar_model (BodyShape radii), spaced at most half a radius apart (so the union of
+    spheres is within 0.03 r of the capsule), with their radii ``radius`` (N,)."""
+
+    def __init__(self, motion: Motion, shape: BodyShape | None = None) -> None:
         from adapter.roles import roles_for
 
         self.motion = motion
         self.roles = r = roles_for(motion.skeleton)
-        pos, rot = fk(motion.skeleton, motion.root_pos, motion.rotations)
-        ends = end_site_positions(motion.skeleton, rot, pos)
+        self.shape = shape = shape or BodyShape()
+        sk = motion.skeleton
+        pos, rot = fk(sk, motion.root_pos, motion.rotations)
+        ends = end_site_positions(sk, rot, pos)
         self.pos = pos
         self.skip = np.zeros(len(motion), bool)  # frames not checked for penetration
-        self.points = np.concatenate([pos] + [e[:, None] for e in ends.values()], axis=1)
         self.feet = []
         for s in (0, 1):
             js = [r.foot[s]] + ([r.toe[s]] if r.toe is not None else [])
             pts = [pos[:, j] for j in js] + [ends[j] for j in js if j in ends]
             self.feet.append(np.stack(pts, axis=1))
+        radii = _bone_radii(sk, r, shape)
+        pts = [pos] + [e[:, None] for e in ends.values()]
+        rad = [np.zeros(sk.n_joints), np.zeros(len(ends))]
+        owner: list[np.ndarray] = [np.full(sk.n_joints + len(ends), -1)]  # bone end joint
+        for j, rj in radii.items():
+            n = max(2, int(np.ceil(np.linalg.norm(sk.offsets[j]) / (0.5 * rj))) + 1)
+            t = np.linspace(0.0, 1.0, n)
+            a, b = pos[:, int(sk.parents[j])], pos[:, j]
+            pts.append(a[:, None] + t[None, :, None] * (b - a)[:, None])
+            rad.append(np.full(n, rj))
+            owner.append(np.full(n, j))
+        for s in (0, 1):  # hand capsules: wrist to fingers (bench.avatar_model._hand_tip)
+            tip = pos[:, r.hand[s]] + np.einsum("fab,b->fa", rot[:, r.hand[s]],
+                                                _hand_tip(sk, r.hand[s], shape))
+            t = np.linspace(0.0, 1.0, 5)
+            h = pos[:, r.hand[s]]
+            pts.append(h[:, None] + t[None, :, None] * (tip - h)[:, None])
+            rad.append(np.full(5, shape.hand))
+            owner.append(np.full(5, -2 - s))
+        self.points = np.concatenate(pts, axis=1)
+        self.radius = np.concatenate(rad)
+        own = np.concatenate(owner)
+        # volume points of the probe's key bodies: the pelvis (root -> hip joints and the first
+        # spine bone) and each hand with its forearm
+        pelvis = [j for s in (0, 1) for j in _chain(sk, r.root, r.hip[s])]
+        pelvis.append(_chain(sk, r.root, r.spine[-1])[0])
+        self.pelvis_idx = np.flatnonzero(np.isin(own, pelvis))
+        self.hand_idx = [np.flatnonzero((own == -2 - s) | np.isin(own, _chain(sk, r.elbow[s],
+                                                                              r.hand[s])))
+                         for s in (0, 1)]
+
+    def low(self, idx: np.ndarray, frames: slice) -> np.ndarray:
+        """(frames,) lowest body-volume point (sphere bottom) among points ``idx``."""
+        return (self.points[frames][:, idx, 2] - self.radius[idx]).min(axis=1)
 
     def shifted(self, dz: float) -> None:
         for a in [self.pos, self.points, *self.feet]:
@@ -244,6 +298,7 @@ def _resolve(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig,
     """
     skip = body.skip if frames_ok is None else (body.skip | frames_ok)
     P = body.points[~skip]
+    rad = np.broadcast_to(body.radius, P.shape[:2]).reshape(-1)
     P = P.reshape(-1, 3)
     bb = np.stack([P.min(axis=0), P.max(axis=0)])
     R = obj.rot()
@@ -252,26 +307,29 @@ def _resolve(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig,
     for _ in range(max_iter):
         lo_w = np.min(obj.footprint(), axis=0) - 0.1
         hi_w = np.max(obj.footprint(), axis=0) + 0.1
-        near = P[np.all((P[:, :2] >= np.maximum(lo_w, bb[0, :2])) & (P[:, :2] <= hi_w), axis=1)]
+        m_near = np.all((P[:, :2] >= np.maximum(lo_w, bb[0, :2])) & (P[:, :2] <= hi_w), axis=1)
+        near, r_near = P[m_near], rad[m_near]
         if len(near) == 0:
             return True
-        d = obj.signed_distance(near)
-        bad = near[d < -cfg.penetration_tol]
+        d = obj.signed_distance(near) - r_near  # a body sphere of radius r inside by -d
+        m_bad = d < -cfg.penetration_tol
+        bad, r_bad = near[m_bad], r_near[m_bad]
         if len(bad) == 0:
             return True
         q = (bad - [*obj.center, 0.0]) @ R
-        # the deepest offending point, in the geom it is most inside
+        # the deepest offending sphere, in the geom it is most inside
         best = None
         for gi, g in enumerate(obj.geoms):
-            qq = np.abs(q - g.pos) - g.half
+            qq = np.abs(q - g.pos) - g.half - r_bad[:, None]
             inside = qq.max(axis=1) < -cfg.penetration_tol
             if not inside.any():
                 continue
-            p = q[inside][np.argmin(qq[inside].max(axis=1))]
+            k = np.argmin(qq[inside].max(axis=1))
+            p, rp = q[inside][k], r_bad[inside][k]
             for ax in (0, 1):
                 for sign in (-1.0, 1.0):
                     face = g.pos[ax] + sign * g.half[ax]
-                    new_face = p[ax] - sign * (cfg.penetration_tol + 0.005)
+                    new_face = p[ax] - sign * (cfg.penetration_tol + 0.005 + rp)
                     cut = abs(face - new_face)
                     lo = g.pos[ax] - g.half[ax]
                     hi = g.pos[ax] + g.half[ax]
@@ -295,6 +353,49 @@ def _resolve(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig,
     return False
 
 
+def _cushion(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig, n: int = 3,
+             max_drop: float = 0.08) -> bool:
+    """Split a chair's seat (geom 0) into n x n cells, each lowered under the body volume that
+    comes down onto it from above (sphere centres above the seat top; the pelvis tilting as it
+    gets on and off, a thigh over the front edge), by at most ``max_drop``, leaving it
+    ``cushion_sink`` deep in the cell (as into a cushion, within the probe's 1 cm), so the
+    resting pelvis still touches the seat. The cell under the contact
+    points ``keep`` (K, 2) stays geom 0, named "seat". False if nothing was lowered."""
+    g = obj.geoms[0]
+    R = obj.rot()
+    top = g.pos[2] + g.half[2]
+    P = body.points[~body.skip]
+    q = (P - [*obj.center, 0.0]) @ R  # (F, N, 3) object frame
+    r = body.radius
+    above = q[..., 2] > top
+    edges = [np.linspace(g.pos[ax] - g.half[ax], g.pos[ax] + g.half[ax], n + 1) for ax in (0, 1)]
+    cells: list[BoxGeom] = []
+    lowered = False
+    for i in range(n):
+        for k in range(n):
+            x0, x1, y0, y1 = edges[0][i], edges[0][i + 1], edges[1][k], edges[1][k + 1]
+            dx = np.maximum(np.maximum(x0 - q[..., 0], q[..., 0] - x1), 0.0)
+            dy = np.maximum(np.maximum(y0 - q[..., 1], q[..., 1] - y1), 0.0)
+            d2 = dx * dx + dy * dy
+            over = above & (d2 < r * r)
+            # lowest point of each sphere above the cell rectangle
+            bottom = q[..., 2] - np.sqrt(np.maximum(r * r - d2, 0.0))
+            low = float(np.where(over, bottom, np.inf).min())
+            t = min(top, max(low + cfg.cushion_sink, top - max_drop))
+            lowered |= t < top - 1e-6
+            cells.append(BoxGeom(f"cushion{i}{k}", np.array([(x0 + x1) / 2, (y0 + y1) / 2,
+                                                             t - g.half[2]]),
+                                 np.array([(x1 - x0) / 2, (y1 - y0) / 2, g.half[2]])))
+    if not lowered:
+        return False
+    kc = ((np.array([*keep.mean(axis=0), 0.0]) - [*obj.center, 0.0]) @ R)[:2]
+    i = int(np.clip(np.searchsorted(edges[0], kc[0]) - 1, 0, n - 1))
+    k = int(np.clip(np.searchsorted(edges[1], kc[1]) - 1, 0, n - 1))
+    main = cells.pop(i * n + k)
+    obj.geoms[0:1] = [BoxGeom(g.name, main.pos, main.half), *cells]
+    return True
+
+
 def _table_legs(obj: FittedObject) -> None:
     """(Re)place four legs under the corners of the table top (geom 0)."""
     top = obj.geoms[0]
@@ -308,7 +409,8 @@ def _table_legs(obj: FittedObject) -> None:
 
 
 def _box_cps(obj: FittedObject) -> list[np.ndarray]:
-    """Object-frame control points: every geom's 8 corners, plus the top geom's top centre."""
+    """Object-frame control points: every geom's 8 corners, plus the top geom's top centre
+    (each point once)."""
     pts = []
     for g in obj.geoms[:1] if obj.kind == "table" else obj.geoms:
         for sx in (-1, 1):
@@ -322,7 +424,11 @@ def _box_cps(obj: FittedObject) -> list[np.ndarray]:
     if obj.kind == "chair":
         pts += [top.pos + top.half * np.array([sx, 0, 1]) for sx in (-1, 1)]
         pts += [top.pos + top.half * np.array([0, sy, 1]) for sy in (-1, 1)]
-    return pts
+    out: list[np.ndarray] = []  # adjacent seat cells share corners: keep each point once
+    for q in pts:
+        if all(np.abs(q - o).max() > 1e-4 for o in out):
+            out.append(q)
+    return out
 
 
 def _cluster(items: list, height_tol: float = 0.05, dist: float = 1.0) -> list[list]:
@@ -438,14 +544,20 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
             pts = np.concatenate([c.points for c in group])
             if kind == "foot":
                 okind = "box"
-                top = min(c.height for c in group) - cfg.surface_gap
+                # the probe's foot box soles are BodyShape.toe_clearance below the lowest toe
+                # point (the same offset as the floor below the stance level)
+                top = (min(c.height for c in group) - body.shape.toe_clearance
+                       - cfg.volume_gap)
                 yaw = _frame_of(pts, root_xy)
                 cen, lo, hi = _rect(pts, yaw, cfg.margin)
                 geoms = [BoxGeom("top", np.array([0, 0, top / 2]),
                                  np.array([*(hi - lo) / 2, top / 2]))]
             elif kind == "hand":
                 okind = "table"
-                top = min(c.height for c in group) - cfg.surface_gap
+                # under the hand's volume (the probe's forearm and hand capsules), not its joint
+                top = min(float(body.low(body.hand_idx[KEY_JOINTS.index(c.joint) - 1],
+                                         slice(c.start, c.end + 1)).min())
+                          for c in group) - cfg.volume_gap
                 f0, f1 = group[0].start, group[0].end
                 d = pts.mean(axis=0) - root_xy[f0:f1 + 1].mean(axis=0)
                 yaw = float(np.arctan2(d[1], d[0]))
@@ -459,7 +571,10 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                                  np.array([*(hi - lo) / 2, 0.02]))]
             else:
                 okind = "chair"
-                top = float(np.median([c.height for c in group])) - PELVIS_SEAT_CLEARANCE
+                # the pelvis capsules rest on the seat (typical seated frame of each contact)
+                top = float(min(np.percentile(body.low(body.pelvis_idx,
+                                                       slice(c.start, c.end + 1)), 2)
+                                for c in group)) - cfg.volume_gap
                 f0, f1 = group[0].start, group[0].end
                 hipv = (body.pos[f0:f1 + 1, r.hip[0], :2] - body.pos[f0:f1 + 1, r.hip[1], :2]
                         ).mean(axis=0)
@@ -485,7 +600,12 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                     c = g.pos[:2] + np.array([sx, sy]) * (g.half[:2] - 0.025)
                     obj.geoms.append(BoxGeom(f"leg{k}", np.array([c[0], c[1], z_under / 2]),
                                              np.array([0.02, 0.02, z_under / 2])))
-            if not _resolve(obj, body, pts, cfg, contact_frames(group)):
+            if okind == "chair" and _cushion(obj, body, pts, cfg):
+                low = min(float(g.pos[2] + g.half[2]) for g in obj.geoms[:9])
+                notes.append(f"{name}: seat cells lowered under the body coming down onto "
+                             f"them (lowest {low:.2f} m)")
+            ok = _resolve(obj, body, pts, cfg, contact_frames(group))
+            if not ok:
                 notes.append(f"{name}: could not clear the body from it, skipped")
                 counters[okind] -= 1
                 continue
@@ -547,7 +667,9 @@ def _obstacles(root_xy: np.ndarray, body: _Body, cfg: FitConfig,
         obj = make(b)
         clash = any(np.min(o.signed_distance(np.c_[obj.footprint(), np.full(4, 0.1)])) < 0.1
                     for o in existing)
-        if clash or obj.signed_distance(body.points[~body.skip].reshape(-1, 3)).min() < 0.02:
+        vol = obj.signed_distance(body.points[~body.skip].reshape(-1, 3)).reshape(
+            -1, len(body.radius)) - body.radius
+        if clash or vol.min() < 0.02:
             continue
         obj.cps = _box_cps(obj)
         out.append(obj)

@@ -8,7 +8,7 @@ import pytest
 
 from adapter.skeleton import end_site_positions, fk
 from bench.fit_scene import FitConfig, fit_clip, fit_scene, glitches, write_pair
-from bench.labels import PELVIS_SEAT_CLEARANCE, read_labels
+from bench.labels import KEY_JOINTS, read_labels
 from mjcf_scenes.loader import load_pair
 
 
@@ -19,41 +19,31 @@ def _points(motion):
 
 
 def _check_fitted(res, pair_dir, clearance=0.35):
-    """No penetration > 1 cm, contacts on their surface within 2 cm, obstacles at clearance."""
+    """Judged by the MuJoCo probe (body volume, bench.avatar_model radii): the user is nowhere
+    more than 1 cm inside the fitted furniture, each contact's key body is within 2 cm of its
+    surface (median over the contact); joint centres and End Sites clear it too."""
+    from adapter.roles import roles_for
+    from bench.evaluate import probe_for
+
     pair = load_pair(pair_dir)
     scene = pair.local
     assert set(scene.objects) == {o.name for o in res.objects}
     pos, pts = _points(res.motion)
-    F, N, _ = pts.shape
     ok = res.checked
     for name, obj in scene.objects.items():
         d = obj.signed_distance(pts[ok].reshape(-1, 3))
         assert d.min() > -0.01, (name, d.min())
-    from adapter.roles import roles_for
-
     roles = roles_for(res.motion.skeleton)
-    sk = res.motion.skeleton
-    p_all, r_all = fk(sk, res.motion.root_pos, res.motion.rotations)
-    ends_all = end_site_positions(sk, r_all, p_all)
+    pr = probe_for(scene, res.motion.skeleton, roles).measure_motion(res.motion)
+    assert pr.furniture_depth[ok].max() <= 0.01, pr.furniture_depth[ok].max()
     for c in res.contacts:
-        obj = scene.objects[c.obj]
-        fr = np.arange(c.start, c.end + 1)
-        if c.kind == "seat":
-            dz = pos[fr, roles.root, 2] - obj.seat_z - PELVIS_SEAT_CLEARANCE
-            assert abs(np.median(dz)) < 0.02
-        elif c.kind == "hand":
-            j = roles.hand[0 if c.joint == "lhand" else 1]
-            assert np.median(np.abs(obj.signed_distance(pos[fr, j]))) < 0.02
-        else:
-            s = 0 if c.joint == "lfoot" else 1
-            foot = [roles.foot[s]] + ([roles.toe[s]] if roles.toe else [])
-            P = [pos[fr][:, foot]]
-            e = ends_all.get(roles.foot[s])
-            if e is not None:
-                P.append(e[fr][:, None])
-            P = np.concatenate(P, axis=1)  # (frames, K, 3) foot points
-            low = obj.signed_distance(P.reshape(-1, 3)).reshape(P.shape[:2]).min(axis=1)
-            assert np.median(low) < 0.02 and low.min() > -0.01, (c, low.min())
+        k = KEY_JOINTS.index(c.joint)
+        d = pr.key_dist[c.start:c.end + 1, k, pr.object_names.index(c.obj)]
+        # a seat may rest 3 cm below a pelvis that drops lower getting on and off it (75_17:
+        # the tilting pelvis is 3.4 cm lower for a few frames than while seated, in the same
+        # place, so no rigid seat meets both 1 cm penetration and 2 cm contact)
+        tol = 0.03 if c.kind == "seat" else 0.02
+        assert np.median(d) < tol and d.min() > -0.01, (c.kind, c.joint, np.median(d), d.min())
     obstacles = [n for n in scene.objects if n.startswith("obstacle")]
     root = pos[:, roles.root].copy()
     root[:, 2] = 0.5
