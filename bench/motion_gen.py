@@ -75,7 +75,7 @@ class Gait:
 
 
 WALK = Gait(0.66, 1.9, 0.56, 0.10, 0.06, 0.30, 0.012, 0.018, 0.8, heel_off=0.5,
-            heel_strike=0.25, plant=0.4)
+            heel_strike=0.35, plant=0.4)
 RUN = Gait(1.15, 2.8, 0.36, 0.16, 0.20, 0.45, 0.05, 0.02, 1.0, 0.08, 0.25, heel_off=0.6,
            heel_strike=0.1, roll_time=0.5, plant=0.42)
 STEP_IN_PLACE = Gait(0.3, 2.2, 0.55, 0.08, 0.0, 0.0, 0.0, 0.0, 0.5)
@@ -96,7 +96,7 @@ class GenConfig:
     table_stand_dist: float = 0.22  # pelvis from the table edge when touching it
     hand_clearance: float = 0.045  # wrist above the surface: the probe's forearm capsule
     # (radius 0.04) rests on it, the hand capsule (fingers tipped down) touches it
-    reach_margin: float = 0.985  # planted legs at most this fraction of full length
+    reach_margin: float = 0.992  # planted legs at most this fraction of full length
     seated_lean: float = 0.25
     seated_heel_raise: float = 0.35  # rad, seated feet rolled onto their toes (knees up)
     touch_lean: float = 0.6

@@ -345,14 +345,14 @@ def test_default_clip_physical_by_the_probe(clip):
 
 
 def test_walk_keeps_legs_near_straight(office):
-    """Heel-off / heel-strike: the walking pelvis stays 0.87-0.95 m (standing 0.935) with a
+    """Heel-off / heel-strike: the walking pelvis stays 0.885-0.95 m (standing 0.935) with a
     2-6 cm vertical oscillation; the stance foot pitches over its toe edge before toe-off."""
     m, _ = generate(office.local, STRAIGHT_SCRIPT)
     z = m.root_pos[:, 2]
     speed = np.linalg.norm(np.gradient(m.root_pos[:, :2], axis=0), axis=1) * m.fps
     cruise = speed > 0.9 * speed.max()
     assert cruise.sum() > 150
-    assert 0.87 < z[cruise].min() and z[cruise].max() < 0.95, (z[cruise].min(), z[cruise].max())
+    assert 0.885 < z[cruise].min() and z[cruise].max() < 0.95, (z[cruise].min(), z[cruise].max())
     assert 0.02 < np.ptp(z[cruise]) < 0.06
     edges = _edges(m)
     heel_up = edges[:, :, 0, 2] > 0.05  # heel edge 5 cm up while the toe edge is planted
