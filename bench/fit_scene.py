@@ -29,7 +29,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from adapter.skeleton import Motion, end_site_positions, fk
-from bench.avatar_model import BodyShape, _bone_radii, _hand_tip
+from bench.avatar_model import BodyShape, _bone_radii, _foot_geoms, _hand_tip
 from bench.errors import BenchError
 from bench.labels import KEY_JOINTS, Labels
 
@@ -56,7 +56,7 @@ class FitConfig:
     margin: float = 0.08  # m, furniture extends this beyond the contact points
     penetration_tol: float = 0.008  # m, body volume allowed this deep inside fitted furniture
     volume_gap: float = 0.004  # m, a fitted table top / seat below the resting body volume
-    cushion_sink: float = 0.007  # m, body coming down onto a seat may sink this far into it
+    cushion_sink: float = 0.005  # m, body coming down onto a seat may sink this far into it
     room_margin: float = 1.0
     remote_scale: float = 1.1
     remote_shift: tuple[float, float] = (0.15, -0.1)
@@ -219,6 +219,19 @@ class _Body:
             pts.append(h[:, None] + t[None, :, None] * (tip - h)[:, None])
             rad.append(np.full(5, shape.hand))
             owner.append(np.full(5, -2 - s))
+        for s in (0, 1):  # foot boxes: a 5 x 3 x 2 grid on each box (bench.avatar_model)
+            toe = r.toe[s] if r.toe is not None else None
+            for j, kw in _foot_geoms(sk, r.foot[s], toe, shape):
+                w, x, y, z = kw["quat"]
+                yaw = 2.0 * np.arctan2(z, w)
+                Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
+                               [0.0, 0.0, 1.0]])
+                g = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 3),
+                                         [-1.0, 1.0], indexing="ij"), axis=-1).reshape(-1, 3)
+                local = np.asarray(kw["pos"], float) + (g * np.asarray(kw["size"], float)) @ Rz.T
+                pts.append(pos[:, j, None] + np.einsum("fab,pb->fpa", rot[:, j], local))
+                rad.append(np.zeros(len(local)))
+                owner.append(np.full(len(local), -4))
         self.points = np.concatenate(pts, axis=1)
         self.radius = np.concatenate(rad)
         own = np.concatenate(owner)
@@ -367,7 +380,7 @@ def _cushion(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig, n
     P = body.points[~body.skip]
     q = (P - [*obj.center, 0.0]) @ R  # (F, N, 3) object frame
     r = body.radius
-    above = q[..., 2] > top
+    above = q[..., 2] > top - 0.5 * max_drop  # from above, or a little below the top
     edges = [np.linspace(g.pos[ax] - g.half[ax], g.pos[ax] + g.half[ax], n + 1) for ax in (0, 1)]
     cells: list[BoxGeom] = []
     lowered = False
@@ -377,7 +390,7 @@ def _cushion(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig, n
             dx = np.maximum(np.maximum(x0 - q[..., 0], q[..., 0] - x1), 0.0)
             dy = np.maximum(np.maximum(y0 - q[..., 1], q[..., 1] - y1), 0.0)
             d2 = dx * dx + dy * dy
-            over = above & (d2 < r * r)
+            over = above & (d2 <= r * r)
             # lowest point of each sphere above the cell rectangle
             bottom = q[..., 2] - np.sqrt(np.maximum(r * r - d2, 0.0))
             low = float(np.where(over, bottom, np.inf).min())
@@ -600,9 +613,9 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                     c = g.pos[:2] + np.array([sx, sy]) * (g.half[:2] - 0.025)
                     obj.geoms.append(BoxGeom(f"leg{k}", np.array([c[0], c[1], z_under / 2]),
                                              np.array([0.02, 0.02, z_under / 2])))
-            if okind == "chair" and _cushion(obj, body, pts, cfg):
+            if okind in ("chair", "box") and _cushion(obj, body, pts, cfg):
                 low = min(float(g.pos[2] + g.half[2]) for g in obj.geoms[:9])
-                notes.append(f"{name}: seat cells lowered under the body coming down onto "
+                notes.append(f"{name}: top cells lowered under the body coming down onto "
                              f"them (lowest {low:.2f} m)")
             ok = _resolve(obj, body, pts, cfg, contact_frames(group))
             if not ok:

@@ -90,6 +90,15 @@ def test_fitted_scene_real_clip(cmu_dir, tmp_path, clip, expect):
     assert abs(res.floor_shift) < 0.08
 
 
+@pytest.mark.parametrize("clip", ["03_01", "08_04", "75_18"])
+def test_fitted_scene_volume_clear_more_clips(cmu_dir, tmp_path, clip):
+    """Step-ups onto low platforms (the probe's foot boxes land below the stance level for a
+    few frames: top cells lowered) and a second sit: <= 1 cm by the probe, contacts kept."""
+    res = fit_clip(cmu_dir / f"{clip}.bvh", tmp_path / clip / "local.xml")
+    assert any(o.kind in ("box", "chair") for o in res.objects), res.notes
+    _check_fitted(res, tmp_path / clip)
+
+
 def test_fit_generated_clip_recovers_the_chair(tmp_path):
     """A generated sit, foot on a seat and lean on the table: the fit finds the seat height, a
     raised foot and the table top."""
