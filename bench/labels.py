@@ -3,15 +3,19 @@
 CSV columns: frame, time, action, root, lhand, rhand, lfoot, rfoot; a contact cell holds the
 object name ('' when the joint touches nothing; floor contacts are not labelled).
 
-Geometry behind a label (what "in contact" means, checked by the generator and the tests):
+Geometry behind a label (what "in contact" means, checked by the generator and the tests): the
+key joint's body as the MuJoCo probe models it (bench.probe / bench.avatar_model: the pelvis
+capsules, the hand capsule, the foot boxes) is within CONTACT_TOL = 2 cm of the object's surface
+(the probe's contact definition, so labels and the probe's geometric contacts agree). Without an
+MJCF scene the generator falls back to joint-centre distances:
 - hand: the hand (wrist) joint is within 2 cm of the object's surface (signed distance);
 - foot: the lowest sole point (heel or toe tip, see bench.skeletons) minus the sole radius
   is within 2 cm of the surface;
 - root: pelvis on a seat: |pelvis height above the seat top - PELVIS_SEAT_CLEARANCE| < 2 cm,
-  with the pelvis over the seat (PELVIS_SEAT_CLEARANCE = 0.135 m, the sitting pelvis joint
-  height above the seat surface: the probe's pelvis capsules (bench.avatar_model BodyShape,
-  radius 0.08 m around the hip joints 0.05 m below the pelvis joint) rest on the seat with
-  5 mm to spare, so a seated user touches the seat without sinking into it).
+  with the pelvis over the seat.
+PELVIS_SEAT_CLEARANCE = 0.135 m is the sitting pelvis joint height above the seat surface: the
+probe's pelvis capsules (BodyShape radius 0.08 m around the hip joints 0.05 m below the pelvis
+joint) rest on the seat with 5 mm to spare, touching it without sinking into it.
 """
 
 from __future__ import annotations

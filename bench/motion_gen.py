@@ -15,8 +15,12 @@
   hand and foot targets with quintic (C2) profiles; every segment starts and ends at rest, so
   the joint trajectories are C1 across transitions.
 
-Labels come from the script's intended contacts, kept only on frames where the geometry agrees
-(bench.labels states the distances), so they are exactly consistent with the motion.
+Labels come from the script's intended contacts, kept only on frames where the MuJoCo probe
+(the bench's judge) finds the key joint's body within 2 cm of the object (bench.labels), so they
+are exactly consistent with the motion. Feet roll over the front/back edges of the probe's foot
+boxes (heel-off before toe-off, heel strike at landing; bench.skeletons TOE_PIVOT / HEEL_PIVOT),
+so the legs stay near straight without the rolled edge sliding; hands rest a forearm radius above
+a surface and a seated pelvis a pelvis-capsule radius above the seat.
 """
 
 from __future__ import annotations
