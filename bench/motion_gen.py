@@ -82,6 +82,7 @@ WALK = Gait(0.66, 1.9, 0.56, 0.10, 0.06, 0.30, 0.012, 0.018, 0.8, heel_off=0.5,
             heel_strike=0.35, plant=0.4)
 RUN = Gait(1.15, 2.8, 0.36, 0.16, 0.20, 0.45, 0.05, 0.02, 1.0, 0.08, 0.25, heel_off=0.6,
            heel_strike=0.1, roll_time=0.5, plant=0.42)
+T_FLAT = 0.17  # s, a landed foot rolls flat from its heel (slow enough to keep the jerk low)
 STEP_IN_PLACE = Gait(0.3, 2.2, 0.55, 0.08, 0.0, 0.0, 0.0, 0.0, 0.5)
 
 
@@ -397,15 +398,15 @@ class _Builder:
         """Foot pitch (n, 2): heel-off (the foot rolls over its toe edge in the last
         ``roll_time`` of the stance, up to ``heel_off`` at toe-off), unrolling in the first 45 %
         of the swing; toe up to ``heel_strike`` over the last 40 % of the swing, rolling flat on
-        the heel in the first 0.12 s of the stance. The rolled edge stays put (bench.skeletons
+        the heel in the first ``T_FLAT`` s of the stance. The rolled edge stays put (bench.skeletons
         TOE_PIVOT / HEEL_PIVOT), so the planted point never slides."""
         pitch = np.zeros((len(tau), 2))
         t_roll = gait.roll_time * D
         for f in (0, 1):
             prev_land = -np.inf
             for a, b, *_ in swings[f]:
-                ho = gait.heel_off if a - max(prev_land, 0.0) > 0.6 * t_roll + 0.12 else 0.0
-                t0 = max(a - t_roll, prev_land + 0.12, 0.0)
+                ho = gait.heel_off if a - max(prev_land, 0.0) > 0.6 * t_roll + T_FLAT else 0.0
+                t0 = max(a - t_roll, prev_land + T_FLAT, 0.0)
                 if ho > 0 and a > t0:
                     m = (tau >= t0) & (tau < a)
                     pitch[m, f] += ho * smooth5((tau[m] - t0) / (a - t0))
@@ -413,8 +414,8 @@ class _Builder:
                 m = (u >= 0) & (u < 1)
                 pitch[m, f] += (ho * (1 - smooth5(u[m] / 0.45))
                                 - gait.heel_strike * smooth5((u[m] - 0.6) / 0.4))
-                m = (tau >= b) & (tau < b + 0.12)
-                pitch[m, f] -= gait.heel_strike * (1 - smooth5((tau[m] - b) / 0.12))
+                m = (tau >= b) & (tau < b + T_FLAT)
+                pitch[m, f] -= gait.heel_strike * (1 - smooth5((tau[m] - b) / T_FLAT))
                 prev_land = b
         return pitch
 
