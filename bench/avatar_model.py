@@ -159,8 +159,15 @@ def _foot_geoms(skel: Skeleton, foot: int, toe: int | None, shape: BodyShape
     the lowest of toe joint / toe tip. With a toe joint the main box ends at it and the toe box
     (in the toe's body, so it bends with the toes) reaches the toe's End Site; without one the
     ankle's End Site is taken as the ball of the foot and the toes extend ``toe_extra`` beyond."""
-    if toe is not None:
-        tip = skel.offsets[toe] + skel.end_sites.get(toe, 0.5 * skel.offsets[toe])
+    if toe is not None:  # toe tip: its End Site, else its child joint (Mixamo's ToeBase -> Toe_End)
+        kids = skel.children(toe)
+        if toe in skel.end_sites:
+            tip_rel = np.asarray(skel.end_sites[toe], dtype=float)
+        elif kids:
+            tip_rel = skel.offsets[kids[0]]
+        else:
+            tip_rel = 0.5 * skel.offsets[toe]
+        tip = skel.offsets[toe] + tip_rel
     elif foot in skel.end_sites:
         tip = skel.end_sites[foot]
     else:
