@@ -15,8 +15,9 @@ Each piece of furniture is shrunk face by face until the clip's body volume (sph
 MuJoCo probe's capsule bones, same radii, see ``_Body``) is nowhere more than ``penetration_tol``
 inside it (contact points are kept on it); a table top sits under the hand's volume (forearm and
 hand capsules), not under the wrist joint. ``write_pair`` writes local.xml and
-remote.xml (room 10 % larger, objects moved with it) with cp.NAME.K sites and cp.floor.K (room
-corners + footprint corners) per mjcf_scenes/README.md, plus the grounded clip and its labels.
+remote.xml (made by bench.variants: room 10 % larger, objects moved with it) with cp.NAME.K
+sites and cp.floor.K (room corners + footprint corners) per mjcf_scenes/README.md, plus the
+grounded clip and its labels.
 """
 
 from __future__ import annotations
@@ -59,7 +60,6 @@ class FitConfig:
     cushion_sink: float = 0.005  # m, body coming down onto a seat may sink this far into it
     room_margin: float = 1.0
     remote_scale: float = 1.1
-    remote_shift: tuple[float, float] = (0.15, -0.1)
 
 
 @dataclass(frozen=True)
@@ -739,20 +739,11 @@ def write_pair(result: FitResult, out_local: str | Path, config: FitConfig | Non
     body_xy = _Body(result.motion).points[..., :2].reshape(-1, 2)
     room = _room(body_xy, result.objects, cfg.room_margin)
     out_local.write_text(_scene_xml(f"{d.name}_local", room, result.objects))
-    c = room.mean(axis=0)
-    k = cfg.remote_scale
-    shift = np.array(cfg.remote_shift)
-    remote_objs = []
-    for o in result.objects:
-        remote_objs.append(FittedObject(o.name, o.kind, c + k * (o.center - c) + shift, o.yaw,
-                                        list(o.geoms), list(o.cps)))
-    room_r = c + k * (room - c)
-    for o in remote_objs:  # keep every moved object inside the remote room
-        fp = o.footprint()
-        lo_v = np.maximum(room_r.min(axis=0) + 0.05 - fp.min(axis=0), 0)
-        hi_v = np.minimum(room_r.max(axis=0) - 0.05 - fp.max(axis=0), 0)
-        o.center = o.center + lo_v + hi_v
-    (d / "remote.xml").write_text(_scene_xml(f"{d.name}_remote", room_r, remote_objs))
+    # the remote room comes from the sweeps' own variant code (bench.variants), so a fitted pair
+    # is swept exactly like a shipped one: room scaled about its centre, objects moved with it
+    from bench.variants import make_variant
+
+    (d / "remote.xml").write_text(make_variant(out_local, size=cfg.remote_scale - 1.0))
     write_bvh(result.motion, d / "user.bvh")
     result.labels().write_csv(d / "user.labels.csv")
     return out_local
