@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
+from bench.toml_table import read_table
 
 RULE_KEYS = ("min", "max", "allow_nan")
 
@@ -63,16 +63,7 @@ class Violation:
 
 def load_rules(path: str | Path) -> list[Rule]:
     """Rules of a TOML file; every rule needs ``min`` and/or ``max`` (numbers)."""
-    p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text())
-    except OSError as e:
-        raise GateError(f"{p}: cannot read rules ({e.strerror})") from e
-    except tomllib.TOMLDecodeError as e:
-        raise GateError(f"{p}: not valid TOML ({e})") from e
-    table = doc.get("rules")
-    if not isinstance(table, dict) or not table:
-        raise GateError(f"{p}: expected a non-empty [rules] table")
+    p, _, table = read_table(path, "rules", GateError, "rules")
     rules = []
     for name, spec in table.items():
         if not isinstance(spec, dict):

@@ -18,12 +18,12 @@ The chosen value minimises J; ties go to the value nearest the paper's default.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
+from bench.toml_table import read_table
 
 PAPER_DEFAULTS = {"beta": 0.2, "delta_root": 0.6, "delta_end_effector": 0.3}  # Secs. 5.1, 9.1
 
@@ -53,16 +53,8 @@ class TuneRow:
 
 def load_objective(path: str | Path) -> Objective:
     """Objective of a TOML file (see the module docstring)."""
-    p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text())
-    except OSError as e:
-        raise TuneError(f"{p}: cannot read objective ({e.strerror})") from e
-    except tomllib.TOMLDecodeError as e:
-        raise TuneError(f"{p}: not valid TOML ({e})") from e
-    table = doc.get("objective")
-    if not isinstance(table, dict) or not table:
-        raise TuneError(f"{p}: expected a non-empty [objective] table of metric = weight")
+    p, doc, table = read_table(path, "objective", TuneError, "objective",
+                          " of metric = weight")
     for k, v in table.items():
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise TuneError(f"{p}: objective weight of {k!r} must be a number, got {v!r}")
