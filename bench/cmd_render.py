@@ -13,11 +13,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="user motion (.bvh, .amc with --asf) or 'default' (generated office clip)")
     p.add_argument("--pair", help="scene pair folder or shipped pair name (default with "
                    "--motion default: office)")
-    p.add_argument("--avatar", help="avatar motion .bvh (e.g. from `adapt`); without it the "
-                   "adapter is run, or the user is shown on both sides if it cannot be")
+    p.add_argument("--avatar", help="avatar motion .bvh (e.g. from `adapt` with the same --place);"
+                   " without it the adapter is run")
     p.add_argument("--asf", help="ASF skeleton for an AMC motion")
     p.add_argument("--method", default="tps", choices=["tps", "affine", "naive"],
                    help="mapping when the adapter is run (default: tps)")
+    p.add_argument("--place", default="auto", choices=["auto", "always", "none"],
+                   help="move a real clip rigidly into the local room if it does not fit as "
+                   "captured, as `adapt` does (default: auto)")
     p.add_argument("--show-cp", action="store_true", help="draw the control points (cp.* sites)")
     p.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
     p.add_argument("--width", type=int, default=640, help="width of each half (default 640)")
@@ -47,12 +50,6 @@ def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
             print(f"render: note: {args.avatar} has {len(av)} frames, the user {len(user)}; "
                   "showing the common part", file=sys.stderr)
         return av, args.avatar
-    try:
-        import adapter.adapter  # noqa: F401
-    except ModuleNotFoundError:
-        print("render: note: no adapter available, showing the user motion on both sides",
-              file=sys.stderr)
-        return user, "user (no adapter)"
     from .pipeline import adapt_clip
 
     res = adapt_clip(pair, clip, method=args.method, roles=roles)
@@ -65,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from adapter.roles import roles_for
 
     from .errors import BenchError
-    from .pipeline import default_clip, load_clip, load_pair_arg
+    from .pipeline import default_clip, load_clip, load_pair_arg, place_clip
     from .render import ViewConfig, render_frames_png, render_video, select_gl
 
     if args.fps <= 0 or args.width < 16 or args.height < 16:
@@ -79,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.pair:
             raise BenchError("render: --pair is required unless --motion default")
         clip, pair = load_clip(args.motion, asf=args.asf), load_pair_arg(args.pair)
+        clip = place_clip(clip, pair, args.place)
     roles = roles_for(clip.motion.skeleton)
     avatar, source = _avatar_motion(args, clip, pair, roles)
     view = ViewConfig(width=args.width, height=args.height, camera=args.camera,
