@@ -594,3 +594,37 @@ def test_mixamo_skeleton_at_60_fps(office_clip) -> None:
     step_a = np.linalg.norm(np.diff(pa, axis=0), axis=2).max()
     step_u = np.linalg.norm(np.diff(pu, axis=0), axis=2).max()
     assert step_a < step_u + 0.01
+
+
+@pytest.mark.parametrize("size", [-0.1, 0.1])
+def test_generated_walk_feet_stay_planted_in_a_scaled_room(size: float, tmp_path) -> None:
+    """Issue criterion "feet stay planted (foot speed in stance < 2 cm/s where the user's is)" on
+    a generated walk, whose stance feet really stand still (CMU ankles never do): in a room 10 %
+    smaller or larger, 90 % of the user's stance frames (ankle < 2 cm/s) keep the avatar's ankle
+    under 2 cm/s too, and the median under 0.5 cm/s. The rest is heel strike / toe-off, where the
+    scaled stride makes the leg reach (see the 0.2 sweep in the closing note)."""
+    import shutil
+
+    from bench.motion_gen import generate, parse_script
+    from bench.skeletons import cmu_skeleton
+    from bench.variants import make_variant
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    shutil.copy(pair_dir("office") / "local.xml", tmp_path / "local.xml")
+    (tmp_path / "remote.xml").write_text(make_variant(tmp_path / "local.xml", size=size))
+    pair = load_pair(tmp_path)
+    sk = cmu_skeleton()
+    roles = roles_for(sk)
+    script = parse_script({"start": {"pos": [0.6, 2.0], "heading_deg": 0},
+                           "action": [{"type": "walk", "to": [4.4, 2.0]}]})
+    user, _ = generate(pair.local, script, sk)
+    avatar = Adapter(pair, sk, roles).run(user)
+    pu, pa = user.positions(), avatar.positions()
+    w = 6  # 50 ms windows
+    for foot in roles.foot:
+        vu = np.linalg.norm(pu[w:, foot, :2] - pu[:-w, foot, :2], axis=1) * user.fps / w
+        va = np.linalg.norm(pa[w:, foot, :2] - pa[:-w, foot, :2], axis=1) * user.fps / w
+        stance = vu < 0.02
+        assert stance.mean() > 0.3  # a walk: each foot stands about a third of the time or more
+        assert np.percentile(va[stance], 90) < 0.02
+        assert np.median(va[stance]) < 0.005
