@@ -70,6 +70,7 @@ class BVHInfo:
     n_frames: int  # the ``Frames:`` header (frame 0 included)
     channels: tuple[tuple[str, ...], ...]  # per joint, as written
     translation_drift: float = 0.0  # m, see module docstring
+    nan_frames: tuple[int, ...] = ()  # file frames with NaN/inf values (only with allow_nan)
 
 
 @dataclass(eq=False)
@@ -331,9 +332,12 @@ def _fps(frame_time: float) -> float:
 class _Header:
     """Everything before the first motion line, plus the first motion line's values."""
 
-    def __init__(self, f: IO[str], path: str, scale: float | None) -> None:
+    def __init__(self, f: IO[str], path: str, scale: float | None,
+                 allow_nan: bool = False) -> None:
         self.lines = lines = _Lines(f, path)
         self.path = path
+        self.allow_nan = False  # the first frame defines the skeleton: it must be finite
+        self.nan_frames: list[int] = []
         self.joints = _parse_hierarchy(lines)
         self.layout = _Layout(self.joints)
         self.n_frames, self.frames_line = self._header_value(_FRAMES_RE, "Frames:", int)
@@ -347,6 +351,7 @@ class _Header:
         if first is None:
             raise self.count_error()
         self.first = first
+        self.allow_nan = allow_nan
         root_u, q0 = self.layout.decode(first[None])
         unit_skel = _skeleton(self.joints, self.layout, first, 1.0)
         self.hip_height = _hip_height(unit_skel, root_u[0], q0[0])
@@ -398,7 +403,9 @@ class _Header:
             bad = next(k for k, t in enumerate(toks) if not _is_float(t))
             raise lines.err(f"frame {frame}: non-numeric value {toks[bad]!r} for channel "
                             f"{self.layout.channel_names[bad]!r}") from None
-        if not np.isfinite(v).all():
+        if not np.isfinite(v).all() and self.allow_nan:
+            self.nan_frames.append(frame)  # kept: a stream consumer holds/flags such frames
+        elif not np.isfinite(v).all():
             bad = int(np.nonzero(~np.isfinite(v))[0][0])
             raise lines.err(f"frame {frame}: non-finite value {toks[bad]} for channel "
                             f"{self.layout.channel_names[bad]!r}")
@@ -407,7 +414,8 @@ class _Header:
 
     def info(self, drift: float = 0.0) -> BVHInfo:
         return BVHInfo(self.path, self.scale, self.unit, self.hip_height, self.frame_time,
-                       self.n_frames, tuple(tuple(j.channels) for j in self.joints), drift)
+                       self.n_frames, tuple(tuple(j.channels) for j in self.joints), drift,
+                       tuple(self.nan_frames))
 
 
 def _is_float(t: str) -> bool:
@@ -418,15 +426,18 @@ def _is_float(t: str) -> bool:
     return True
 
 
-def read_bvh(path: str | Path, scale: float | None = None) -> BVHMotion:
+def read_bvh(path: str | Path, scale: float | None = None, allow_nan: bool = False
+             ) -> BVHMotion:
     """Read a whole BVH file into world (z-up, metres) motion; ``.info`` holds units and layout.
 
     ``scale`` is metres per file unit; None detects it from the standing hip height
     (:func:`choose_scale`). Raises BVHError "FILE:LINE: what is wrong" on malformed input.
+    ``allow_nan`` keeps frames with NaN/inf values (listed in ``info.nan_frames``) instead of
+    raising, for streaming consumers that hold such frames; frame 0 must still be finite.
     """
     path = str(path)
     with open(path, encoding="utf-8", errors="replace") as f:
-        h = _Header(f, path, scale)
+        h = _Header(f, path, scale, allow_nan)
         rows = [h.first]
         while (v := h.next_values()) is not None:
             rows.append(v)

@@ -10,7 +10,7 @@ import json
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,10 +25,16 @@ from .errors import BenchError
 class LoadedClip:
     """A user motion ready for the adapter: grounded, T-pose dropped, with what was done to it."""
 
-    motion: Motion
+    motion: Motion  # finite everywhere (NaN frames of the file held at the last good frame)
     labels: Any = None  # bench.labels.Labels or None
     name: str = ""
     notes: dict[str, Any] = field(default_factory=dict)
+    stream: Motion | None = None  # the frames as the file gave them, NaNs included, if any
+
+    @property
+    def adapter_input(self) -> Motion:
+        """What the online adapter is fed: the raw stream (it holds and flags bad frames)."""
+        return self.stream if self.stream is not None else self.motion
 
 
 @dataclass
@@ -61,21 +67,26 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
         if not guess.exists():
             raise BenchError(f"{path}: an AMC file needs --asf SKELETON.asf")
         asf = str(guess)
-    motion, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest)
+    raw, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest, allow_nan=True)
+    motion, bad = hold_bad_frames(raw)
+    stream = raw if bad.any() else None
     notes: dict[str, Any] = {"format": info.fmt, "units": info.units,
                              "first_file_frame": info.first_frame}
+    if bad.any():
+        notes["nan_frames"] = int(bad.sum())
     if not keep_rest and not path.with_suffix(".labels.csv").exists():
         from .fit_scene import glitches
 
         lead, _ = glitches(motion)
         if lead:  # the cgspeed files blend out of the T-pose over their first frames
             motion = motion.drop_first(lead)
+            stream = stream.drop_first(lead) if stream is not None else None
             notes["first_file_frame"] = info.first_frame + lead
             notes["dropped_blend_in_frames"] = lead
     if fps and abs(fps - motion.fps) > 1e-6:
         from adapter.resample import resample
 
-        motion = resample(motion, fps)
+        motion, stream = resample(motion, fps), None  # resampled frames are all held-filled
         notes["resampled_fps"] = fps
     labels = None
     lab_path = path.with_suffix(".labels.csv")
@@ -85,15 +96,36 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
         labels = read_labels(lab_path)
         if len(labels) != len(motion):
             raise BenchError(f"{lab_path}: {len(labels)} label rows for {len(motion)} frames")
-    report = inspect_motion(motion, info)
+    info = replace(info, first_frame=notes["first_file_frame"])  # frame numbers as in the file
+    report = inspect_motion(stream if stream is not None else motion, info)
     notes["anomalies"] = [" ".join(str(e).split()) for e in report.anomalies
                           if e.kind != "frozen"]
     if ground and labels is None:
         from .sanity import ground_motion
 
         motion, offset = ground_motion(motion, report.floor_z)
+        if stream is not None:
+            stream = ground_motion(stream, report.floor_z)[0]
         notes["ground_offset_m"] = float(offset)
-    return LoadedClip(motion, labels, path.stem, notes)
+    return LoadedClip(motion, labels, path.stem, notes, stream)
+
+
+def hold_bad_frames(motion: Motion) -> tuple[Motion, np.ndarray]:
+    """The clip with every non-finite frame replaced by the last finite one before it (leading
+    bad frames by the first finite one), and the mask (F,) of replaced frames: the user
+    reference the probe measures, matching what the adapter holds online."""
+    bad = ~(np.isfinite(motion.root_pos).all(axis=1)
+            & np.isfinite(motion.rotations).all(axis=(1, 2)))
+    if not bad.any():
+        return motion, bad
+    good = np.flatnonzero(~bad)
+    if len(good) == 0:
+        raise BenchError(f"{motion.source}: every frame has NaN/inf values")
+    src = np.maximum.accumulate(np.where(bad, -1, np.arange(len(bad))))
+    src[src < 0] = good[0]
+    held = Motion(motion.skeleton, motion.fps, motion.root_pos[src], motion.rotations[src],
+                  motion.source)
+    return held, bad
 
 
 def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
@@ -112,7 +144,12 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
     notes = dict(clip.notes, placement={"yaw_deg": float(np.degrees(pl.yaw_rad)),
                                         "shift_m": [float(x) for x in pl.shift],
                                         "clearance_m": pl.clearance_m})
-    return LoadedClip(motion, clip.labels, clip.name, notes)
+    stream = None
+    if clip.stream is not None:
+        from .placement import move_on_floor
+
+        stream = move_on_floor(clip.stream, pl.yaw_rad, np.asarray(pl.pivot), np.asarray(pl.shift))
+    return LoadedClip(motion, clip.labels, clip.name, notes, stream)
 
 
 def default_clip() -> tuple[LoadedClip, Any]:
@@ -157,7 +194,7 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     roles = roles or roles_for(motion.skeleton)
     config = (config or AdapterConfig()).replace(method=method)
     adapter = Adapter(pair, motion.skeleton, roles, config)
-    avatar, diags = adapter.run(motion, return_diagnostics=True)
+    avatar, diags = adapter.run(clip.adapter_input, return_diagnostics=True)
     timing = np.array([d.time_ms_total for d in diags])
     targets = np.stack([d.targets_O for d in diags])
     ev = evaluate(motion, avatar, pair, roles, labels=labels, targets=targets, timing_ms=timing,

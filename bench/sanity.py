@@ -492,15 +492,16 @@ def _looks_like_rest_pose(motion: Motion, deg: float = 10.0, ratio: float = 4.0)
         return False
     q = motion.rotations
     turn = _quat_angle_deg(q[1:], q[:-1]).max(axis=1)
-    return bool(turn[0] > deg and turn[0] > ratio * np.percentile(turn[1:], 90))
+    return bool(turn[0] > deg and turn[0] > ratio * np.nanpercentile(turn[1:], 90))
 
 
 def load_clip(path: str | Path, asf: str | Path | None = None, fps: float = 120.0,
-              keep_rest: bool = False) -> tuple[Motion, ClipInfo]:
+              keep_rest: bool = False, allow_nan: bool = False) -> tuple[Motion, ClipInfo]:
     """Read an AMC (needs ``asf``; ``fps`` = capture rate) or BVH clip and describe it.
 
     A BVH whose frame 0 looks like a rest pose (CMU T-pose) has it dropped unless ``keep_rest``;
-    ``ClipInfo.first_frame`` keeps the file's frame numbering."""
+    ``ClipInfo.first_frame`` keeps the file's frame numbering. ``allow_nan`` keeps BVH frames
+    with NaN/inf values (the stream consumer holds them) instead of raising."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".amc":
@@ -515,7 +516,7 @@ def load_clip(path: str | Path, asf: str | Path | None = None, fps: float = 120.
     if suffix == ".bvh":
         from adapter.bvh import read_bvh
 
-        m = read_bvh(p)
+        m = read_bvh(p, allow_nan=allow_nan)
         binfo = getattr(m, "info", None)
         scale = float(binfo.scale) if binfo is not None else _bvh_scale(p, m)
         unit = f"{binfo.unit}, " if binfo is not None else ""

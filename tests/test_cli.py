@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bench.cli import main
@@ -138,3 +139,34 @@ def test_perf_benchmark_runs_and_writes_its_keys(cmu_dir, tmp_path, capsys):
     assert d["adapter_ms_p99"] >= d["adapter_ms_median"]
     assert d["walk"]["frames"] > 200 and d["fk"]["fk_numba_one_frame_us"] > 0
     assert "p99" in capsys.readouterr().out
+
+
+def test_adapt_keeps_streaming_through_nan_frames(cmu_dir, tmp_path, capsys):
+    """A file with NaN values in some frames: the stream keeps running, the adapter holds the
+    last good pose on those frames and flags them, and the clip's anomaly names the frames."""
+    lines = (cmu_dir / "09_01.bvh").read_text().splitlines()
+    first = next(k for k, ln in enumerate(lines) if ln.startswith("Frame Time")) + 1
+    for f in (60, 61, 62):  # file frames 60-62
+        vals = lines[first + f].split()
+        vals[10] = "nan"
+        lines[first + f] = " ".join(vals)
+    clip = tmp_path / "nan.bvh"
+    clip.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "o"
+    assert main(["adapt", "--motion", str(clip), "--pair", "corridor", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "nan" in printed and "60-62" in printed
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["clip_notes"]["nan_frames"] == 3
+    rows = (out / "frames.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    flags = [r.split(",")[head.index("flags")] for r in rows[1:]]
+    held = [i for i, f in enumerate(flags) if "held" in f]
+    first_frame = m["clip_notes"]["first_file_frame"]
+    assert held == [60 - first_frame, 61 - first_frame, 62 - first_frame]
+    from adapter.bvh import read_bvh
+
+    avatar = read_bvh(out / "avatar.bvh")
+    assert np.isfinite(avatar.positions()).all()
+    i = held[0]
+    np.testing.assert_allclose(avatar.root_pos[i:i + 3], avatar.root_pos[[i - 1] * 3], atol=1e-6)
