@@ -478,13 +478,16 @@ class _Builder:
                 b = m
         return 0.5 * (a + b)
 
+    def _seat_frame(self, obj_name: str, k: int) -> tuple[Any, np.ndarray, np.ndarray]:
+        """(seat object, seat centre (3,), unit xy direction a sitter faces (2,))."""
+        obj = self._obj(obj_name, k, "seat")
+        fwd = np.asarray(obj.seat_forward, float)
+        return obj, np.asarray(obj.seat_center, float), fwd / np.linalg.norm(fwd)
+
     def sit(self, st: _State, obj_name: str, hold: float, k: int) -> _State:
         self._require_standing(st, k, "sit")
         c = self.cfg
-        obj = self._obj(obj_name, k, "seat")
-        seat = np.asarray(obj.seat_center, float)
-        fwd = np.asarray(obj.seat_forward, float)
-        fwd = fwd / np.linalg.norm(fwd)
+        obj, seat, fwd = self._seat_frame(obj_name, k)
         h_sit = float(np.arctan2(fwd[1], fwd[0]))
         stand_xy = seat[:2] + fwd * c.seat_stand_dist
         st = self.walk_to(st, stand_xy, k, c.walk, "walk", approach=-fwd)
@@ -611,10 +614,7 @@ class _Builder:
     def foot_on_seat(self, st: _State, obj_name: str, foot: int, hold: float, k: int) -> _State:
         self._require_standing(st, k, "foot_on_seat")
         c = self.cfg
-        obj = self._obj(obj_name, k, "seat")
-        seat = np.asarray(obj.seat_center, float)
-        fwd = np.asarray(obj.seat_forward, float)
-        fwd = fwd / np.linalg.norm(fwd)
+        obj, seat, fwd = self._seat_frame(obj_name, k)
         h = float(np.arctan2(-fwd[1], -fwd[0]))
         stand_xy = seat[:2] + fwd * 0.58
         st = self.walk_to(st, stand_xy, k, c.walk, "walk", approach=-fwd)
