@@ -44,17 +44,19 @@ from .kinematics import (
 )
 from .refine import lift_rotation, soft_lift, tip_depths
 from .skeleton import Frame, Motion, Skeleton
-from .solver import solve_limbs, solve_stage
+from .solver import solve_limbs, solve_stage, solve_stage_clear
 from .targets import (
     SceneDistances,
     clearance_targets,
     closest_object,
     floor_targets,
     forward_axis_local,
+    surface_normals,
     user_heading,
 )
 
 STAGES = ("targets", "root", "spine", "limbs", "refine", "blend")
+_LIMBS = ("lhand", "rhand", "lfoot", "rfoot")
 
 
 @dataclass
@@ -144,6 +146,8 @@ class Adapter:
                                     for t, e in zip(tips, self.effectors, strict=True)])
         self._tip_off = np.array([t[1] if t is not None else np.zeros(3) for t in tips])
 
+        self._init_clearance_points()
+
         # preallocated per-frame buffers
         self._Rl_user = np.empty((J, 3, 3))
         self._pos_user = np.empty((J, 3))
@@ -151,6 +155,8 @@ class Adapter:
         self._Rl_init = np.empty((J, 3, 3))
         self._Rl = np.empty((J, 3, 3))
         self._Rl_b = np.empty((J, 3, 3))
+        self._Rl_pre = np.empty((J, 3, 3))
+        self._pt_eff = np.zeros(2, dtype=np.int64)
         self._pos = np.empty((J, 3))
         self._Rw = np.empty((J, 3, 3))
         self._info = np.zeros(3)
@@ -386,20 +392,27 @@ class Adapter:
             sw[k, 0], sw[k, 1] = math.sqrt(wo), math.sqrt(wf)
             active[k] = wo > 0 or wf > 0 or (tmp > 0 and bool(np.any(self._x_limb[k] != 0)))
         linfo = self._limb_info
+        x_limb_prev = self._x_limb.copy()
+        if cfg.limb_clearance:
+            self._Rl_pre[:] = self._Rl
         solve_limbs(P, O, anc, root1, self._Rl, self._limb_joints, self._effectors_arr, tgt, sw,
-                    active, reg, tmp, self._x_limb, self._x_limb.copy(), cfg.max_iter_limb,
+                    active, reg, tmp, self._x_limb, x_limb_prev, cfg.max_iter_limb,
                     cfg.solver_tol, self._Rl_b, self._pos, self._Rw, linfo)
         n_it = int(linfo[:, 0].sum())
         e_before, e_after = float(linfo[:, 1].sum()), float(linfo[:, 2].sum())
         energy["limbs"] = (e_before, e_after)
         iters["limbs"] = n_it
+        fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
+        # beyond the paper (limb_clearance): a second limb pass pushing the bones out of the
+        # remote furniture where they are deeper than the user's own limbs are in the local room
+        if cfg.limb_clearance and self._remote_objs:
+            self._limb_clearance(root1, reg, tmp, x_limb_prev, flags)
         t4 = time.perf_counter()
         times["limbs"] = 1e3 * (t4 - t3)
 
         # beyond the paper (keep_effector_orientation): hands and feet keep the world
         # orientation they have in M_init (the user's, yaw-rotated) instead of their local
         # rotation, so a sole flat on the floor stays flat when the IK bends the shin
-        fk_into(P, O, root1, self._Rl, self._pos, self._Rw)
         if cfg.keep_effector_orientation:
             for e in self.effectors:
                 p = int(P[e])
@@ -465,4 +478,102 @@ class Adapter:
             changed = True
             if flags is not None:
                 flags.append(f"refined_{('lhand', 'rhand', 'lfoot', 'rfoot')[k]}")
+        return changed
+
+    # ------------------------------------------------------------------ limb clearance
+    def _init_clearance_points(self) -> None:
+        """Sample points along the limb bones (beyond the paper, config.limb_clearance).
+
+        Bone parent -> child on the path ball -> middle -> end effector of each limb gets points
+        at t = i/n (i = 1..n, spacing <= its radius) riding on the parent joint; the clearance
+        wanted is the bone radius plus the margin. Arrays: joint (K,), local offset (K, 3),
+        clearance (K,), limb (K,) in KEY_JOINTS order of the effectors.
+        """
+        cfg, km, r = self.config, self.km, self.roles
+        r_upper_arm, r_forearm, r_thigh, r_shin = cfg.limb_radii
+        chains = [(r.shoulder[s], r.elbow[s], r.hand[s], r_upper_arm, r_forearm) for s in (0, 1)]
+        chains += [(r.hip[s], r.knee[s], r.foot[s], r_thigh, r_shin) for s in (0, 1)]
+        joint, off, need, limb = [], [], [], []
+        for k, (ball, mid, end, r_a, r_b) in enumerate(chains):
+            j = int(end)
+            while j != int(ball) and j >= 0:
+                p = int(km.parents[j])
+                rad = r_b if km.ancestor[int(mid), p] else r_a
+                length = float(np.linalg.norm(km.offsets[j]))
+                n = max(1, math.ceil(length / rad))
+                for i in range(1, n + 1):
+                    joint.append(p)
+                    off.append(km.offsets[j] * (i / n))
+                    need.append(rad + cfg.limb_clearance_margin)
+                    limb.append(k)
+                j = p
+        self._cl_joint = np.array(joint, dtype=np.int64)
+        self._cl_off = np.array(off, dtype=float).reshape(-1, 3)
+        self._cl_need = np.array(need, dtype=float)
+        self._cl_limb = np.array(limb, dtype=np.int64)
+
+    def _limb_clearance(self, root1: np.ndarray, reg: float, tmp: float,
+                        x_prev: np.ndarray, flags: list[str]) -> bool:
+        """Re-solve each limb with clearance hinges where its bones cut remote furniture.
+
+        Works on self._Rl (pos/_Rw hold its FK, self._Rl_pre the pose before the limb stage);
+        the limb's targets and weights are those of its Sec. 7.3 stage, warm-started from its
+        solution. Objects whose bounds (grown by the clearance) hold no limb point are skipped.
+        Returns True if a limb changed (pos/_Rw then hold the new FK).
+        """
+        cfg = self.config
+        eps = cfg.refine_eps
+        aabbs = self._remote_sd.aabbs
+        grow = float(self._cl_need.max()) if self._cl_need.size else 0.0
+        lo, hi = aabbs[:, 0] - grow, aabbs[:, 1] + grow
+        J, off, need, limb = self._cl_joint, self._cl_off, self._cl_need, self._cl_limb
+        changed = False
+        for _ in range(cfg.limb_clearance_iters):
+            pos, Rw = self._pos, self._Rw
+            pts = pos[J] + np.einsum("kab,kb->ka", Rw[J], off)
+            near = np.all((pts[:, None, :] >= lo[None]) & (pts[:, None, :] <= hi[None]), axis=2)
+            if not near.any():
+                return changed
+            rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (idx, n, b)
+            for c in np.nonzero(near.any(axis=0))[0]:
+                idx = np.nonzero(near[:, c])[0]
+                p = pts[idx]
+                sd = np.asarray(self._remote_objs[c].signed_distance(p), float)
+                if not np.any(need[idx] - sd > eps):
+                    continue
+                pu = self._pos_user[J[idx]] + np.einsum("kab,kb->ka", self._Rw_user[J[idx]],
+                                                        off[idx])
+                sd_u = np.asarray(self._local_objs[c].signed_distance(pu), float)
+                want = np.minimum(need[idx], sd_u)  # keep the user's own contacts
+                excess = want - sd
+                if not np.any(excess > eps):
+                    continue
+                keep = excess > -0.02  # hinges near activity (inactive ones cost nothing)
+                idx, p, sd, want = idx[keep], p[keep], sd[keep], want[keep]
+                n = surface_normals(self._remote_objs[c], p, sd)
+                rows.append((idx, n, want - sd + np.einsum("ka,ka->k", n, p)))
+            if not rows:
+                return changed
+            idx = np.concatenate([r[0] for r in rows])
+            nrm = np.concatenate([r[1] for r in rows])
+            b = np.concatenate([r[2] for r in rows])
+            w = math.sqrt(cfg.lambda_clearance)
+            for k in np.unique(limb[idx]):
+                sel = limb[idx] == k
+                jk = self._limb_joints[k]
+                self._Rl_b[:] = self._Rl
+                self._Rl_b[jk] = self._Rl_pre[jk]
+                self._pt_eff[:] = self.effectors[k]
+                xk = self._x_limb[k].copy()
+                solve_stage_clear(self.km.parents, self.km.offsets, self.km.ancestor, root1,
+                                  self._Rl_b, jk, False, self._pt_eff, self._limb_targets[k],
+                                  self._limb_sw[k], self._empty_i, self._empty_p, self._empty_v,
+                                  self._empty_v, J[idx[sel]], off[idx[sel]], nrm[sel], b[sel],
+                                  np.full(int(sel.sum()), w), reg, tmp, x_prev[k].copy(),
+                                  cfg.max_iter_limb, cfg.solver_tol, xk, self._Rl, self._pos,
+                                  self._Rw, self._info)
+                self._x_limb[k] = xk
+                if f"clear_{_LIMBS[k]}" not in flags:
+                    flags.append(f"clear_{_LIMBS[k]}")
+                changed = True
         return changed

@@ -101,6 +101,22 @@ class AdapterConfig:
     # yaw-rotated) rather than their local rotation, which tilts the sole with the shin when the
     # leg IK bends it (heels 1-3 cm into the floor in the office demo). False = paper.
     keep_effector_orientation: bool = True
+    # --- Beyond the paper (extends Sec. 8, which rotates only penetrating hands/feet): keep
+    # the limb segments (upper arm, forearm, thigh, shin) out of the remote furniture. Points
+    # sampled along each bone (spacing <= its radius) get the clearance hinge
+    # lambda_clearance max(0, c - sd(p))^2 in a second pass of the Sec. 7.3 limb stage, with
+    # c = min(radius + limb_clearance_margin, the user's own clearance at the same point in
+    # the local room): only what the adaptation adds is pushed out, so user contacts stay and
+    # identical rooms stay exact. The signed distance is linearised at the pose, re-linearised
+    # limb_clearance_iters times. False = paper (default chosen from the bench, docs/STUDIES.md).
+    limb_clearance: bool = False
+    limb_clearance_margin: float = 0.01  # m
+    lambda_clearance: float = 100.0
+    limb_clearance_iters: int = 2
+    # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
+    # (bench.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
+    # same limbs the probe measures.
+    limb_radii: tuple[float, float, float, float] = (0.045, 0.04, 0.07, 0.05)
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0
@@ -123,8 +139,8 @@ class AdapterConfig:
                 raise ConfigError(f"config: {name} must be a finite number > 0, got {v!r}")
         nonneg = ("beta", "lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
-                  "refine_soft", "lambda_keep_spine",
-                  "solver_tol")
+                  "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
+                  "lambda_clearance", "solver_tol")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -134,7 +150,14 @@ class AdapterConfig:
         if self.lambda_g + self.lambda_o_root <= 0:
             raise ConfigError("config: lambda_g + lambda_o_root must be > 0 (root stage is "
                               "otherwise undetermined)")
-        for name in ("max_iter_root", "max_iter_spine", "max_iter_limb", "teleport_accept"):
+        radii = tuple(self.limb_radii)
+        if len(radii) != 4 or not all(isinstance(v, int | float) and math.isfinite(v) and v > 0
+                                      for v in radii):
+            raise ConfigError(f"config: limb_radii must be 4 finite numbers > 0 (upper arm, "
+                              f"forearm, thigh, shin), got {self.limb_radii!r}")
+        object.__setattr__(self, "limb_radii", tuple(float(v) for v in radii))
+        for name in ("max_iter_root", "max_iter_spine", "max_iter_limb", "teleport_accept",
+                     "limb_clearance_iters"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 1):
                 raise ConfigError(f"config: {name} must be an integer >= 1, got {v!r}")

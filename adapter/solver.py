@@ -7,6 +7,9 @@ Every stage of the paper is a sum of squared residuals of the pose displacement 
                                                   |p_b - G(p_b)| of Eq. 20-21 (E_S, with b/|b|)
 - pose terms    sqrt(lambda_P) v                  E_P (Eq. 22, 26)
 - beyond the paper: sqrt(w_t) (x - x_prev) / dt   temporal coherence (weight 0 = paper)
+- beyond the paper: sqrt(w) max(0, b - n . p(x))  limb clearance hinges (``solve_stage_clear``:
+                                                  a point on a bone kept on the outer side of a
+                                                  linearised furniture surface)
 
 The unknowns are an optional root translation u (3) and rotation displacements v_j (3 each) of
 chosen joints, applied as Rl_j' = Rl_j exp(v_j) (Eq. 11). The squared hinge of the reach terms
@@ -25,8 +28,8 @@ from .kinematics import expmap_into, fk_into, right_jacobian_into
 
 @njit(cache=True)
 def _evaluate(x, want_jac, parents, offsets, anc, root0, Rl0, var_joints, use_trans,
-              pt_joint, pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, reg_sw, tmp_sw,
-              x_prev, Rl, pos, Rw, r, Jm):
+              pt_joint, pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint, pl_off,
+              pl_n, pl_b, pl_sw, reg_sw, tmp_sw, x_prev, Rl, pos, Rw, r, Jm):
     """Apply x to the stage's start pose, run FK, fill residuals r and (optionally) Jacobian Jm."""
     nt = 3 if use_trans else 0
     n = x.shape[0]
@@ -68,6 +71,22 @@ def _evaluate(x, want_jac, parents, offsets, anc, root0, Rl0, var_joints, use_tr
         else:
             r[row] = 0.0
         row += 1
+    L = pl_joint.shape[0]
+    pl_p = np.empty((L, 3))
+    pl_act = np.zeros(L, dtype=np.bool_)
+    for i in range(L):
+        j = pl_joint[i]
+        s = 0.0
+        for a in range(3):
+            pl_p[i, a] = (pos[j, a] + Rw[j, a, 0] * pl_off[i, 0] + Rw[j, a, 1] * pl_off[i, 1]
+                          + Rw[j, a, 2] * pl_off[i, 2])
+            s += pl_n[i, a] * pl_p[i, a]
+        if pl_b[i] - s > 0.0 and pl_sw[i] > 0:
+            pl_act[i] = True
+            r[row] = pl_sw[i] * (pl_b[i] - s)
+        else:
+            r[row] = 0.0
+        row += 1
     for k in range(n):
         r[row + k] = reg_sw * x[k] if k >= nt else 0.0
     row += n
@@ -87,6 +106,11 @@ def _evaluate(x, want_jac, parents, offsets, anc, root0, Rl0, var_joints, use_tr
             if active[i]:
                 for a in range(3):
                     Jm[row, a] = -rc_sw[i] * bhat[i, a]
+            row += 1
+        for i in range(L):
+            if pl_act[i]:
+                for a in range(3):
+                    Jm[row, a] = -pl_sw[i] * pl_n[i, a]
             row += 1
     Jr = np.empty((3, 3))
     for k in range(var_joints.shape[0]):
@@ -118,7 +142,17 @@ def _evaluate(x, want_jac, parents, offsets, anc, root0, Rl0, var_joints, use_tr
                          + bhat[i, 2] * (w0 * d1 - w1 * d0))
                     Jm[row, col] = -rc_sw[i] * g
                 row += 1
-    row = 3 * P + Q
+            for i in range(L):
+                jp = pl_joint[i]
+                if pl_act[i] and anc[j, jp]:
+                    d0 = pl_p[i, 0] - pos[j, 0]
+                    d1 = pl_p[i, 1] - pos[j, 1]
+                    d2 = pl_p[i, 2] - pos[j, 2]
+                    g = (pl_n[i, 0] * (w1 * d2 - w2 * d1) + pl_n[i, 1] * (w2 * d0 - w0 * d2)
+                         + pl_n[i, 2] * (w0 * d1 - w1 * d0))
+                    Jm[row, col] = -pl_sw[i] * g
+                row += 1
+    row = 3 * P + Q + L
     for k in range(nt, n):
         Jm[row + k, k] = reg_sw
     row += n
@@ -135,14 +169,33 @@ def solve_stage(parents, offsets, anc, root0, Rl0, var_joints, use_trans,
     On return Rl/pos/Rw hold the solved pose and info = (iterations, energy at x = 0, energy at
     the solution). The warm start is used only if its energy is below that of x = 0.
     """
+    e_i = np.zeros(0, dtype=np.int64)
+    e_p = np.zeros((0, 3))
+    e_v = np.zeros(0)
+    solve_stage_clear(parents, offsets, anc, root0, Rl0, var_joints, use_trans, pt_joint,
+                      pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, e_i, e_p, e_p, e_v,
+                      e_v, reg_sw, tmp_sw, x_prev, max_iter, tol, x, Rl, pos, Rw, info)
+
+
+@njit(cache=True)
+def solve_stage_clear(parents, offsets, anc, root0, Rl0, var_joints, use_trans, pt_joint,
+                      pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint, pl_off,
+                      pl_n, pl_b, pl_sw, reg_sw, tmp_sw, x_prev, max_iter, tol, x, Rl, pos, Rw,
+                      info):
+    """``solve_stage`` plus clearance hinges sw_i max(0, b_i - n_i . p_i(x)) (beyond the paper).
+
+    Point i rides on joint pl_joint[i] at local offset pl_off[i] (p_i = pos_j + Rw_j off_i);
+    (n_i, b_i) is a half-space, the signed-distance field linearised at the current pose with
+    the wanted clearance folded into b_i. Same LM, same info as ``solve_stage``.
+    """
     n = x.shape[0]
-    m = 3 * pt_joint.shape[0] + rc_base.shape[0] + 2 * n
+    m = 3 * pt_joint.shape[0] + rc_base.shape[0] + pl_joint.shape[0] + 2 * n
     r = np.empty(m)
     Jm = np.empty((m, n))
     zero = np.zeros(n)
     _evaluate(zero, True, parents, offsets, anc, root0, Rl0, var_joints, use_trans, pt_joint,
-              pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, reg_sw, tmp_sw, x_prev,
-              Rl, pos, Rw, r, Jm)
+              pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint, pl_off, pl_n, pl_b,
+              pl_sw, reg_sw, tmp_sw, x_prev, Rl, pos, Rw, r, Jm)
     e0 = np.dot(r, r)
     cur = zero.copy()
     cost = e0
@@ -154,8 +207,8 @@ def solve_stage(parents, offsets, anc, root0, Rl0, var_joints, use_trans,
             warm = True
     if warm:
         _evaluate(x, True, parents, offsets, anc, root0, Rl0, var_joints, use_trans, pt_joint,
-                  pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, reg_sw, tmp_sw, x_prev,
-                  Rl, pos, Rw, r, Jm)
+                  pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint, pl_off, pl_n,
+                  pl_b, pl_sw, reg_sw, tmp_sw, x_prev, Rl, pos, Rw, r, Jm)
         ew = np.dot(r, r)
         if ew < cost:
             cur[:] = x
@@ -192,8 +245,8 @@ def solve_stage(parents, offsets, anc, root0, Rl0, var_joints, use_trans,
             for k in range(n):
                 trial[k] = cur[k] + dx[k]
             _evaluate(trial, True, parents, offsets, anc, root0, Rl0, var_joints, use_trans,
-                      pt_joint, pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, reg_sw,
-                      tmp_sw, x_prev, Rl, pos, Rw, r, Jm)
+                      pt_joint, pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint,
+                      pl_off, pl_n, pl_b, pl_sw, reg_sw, tmp_sw, x_prev, Rl, pos, Rw, r, Jm)
             c_new = np.dot(r, r)
             if c_new < cost:
                 accepted = True
@@ -212,8 +265,8 @@ def solve_stage(parents, offsets, anc, root0, Rl0, var_joints, use_trans,
             break
     x[:] = cur
     _evaluate(cur, False, parents, offsets, anc, root0, Rl0, var_joints, use_trans, pt_joint,
-              pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, reg_sw, tmp_sw, x_prev,
-              Rl, pos, Rw, r, Jm)
+              pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint, pl_off, pl_n, pl_b,
+              pl_sw, reg_sw, tmp_sw, x_prev, Rl, pos, Rw, r, Jm)
     info[0] = it
     info[1] = e0
     info[2] = cost
