@@ -436,9 +436,14 @@ class Adapter:
         blend_corrections(Rl_init, self._Rl, self._prev_corr_q, alpha, out_q)
         self._prev_u[:] = u
         self._has_prev = True
-        if cfg.refine and alpha > 0:
+        if (cfg.refine or cfg.limb_clearance) and alpha > 0:
             fk_into(P, O, root_init + u, self._Rl, self._pos, self._Rw)
-            if self._refine(None):
+            moved = False
+            if cfg.limb_clearance and self._remote_objs:
+                moved = self._limb_clearance(root_init + u, reg, 0.0, None, None)
+            if cfg.refine:
+                moved = self._refine(None) or moved
+            if moved:
                 mats_to_quats(self._Rl, out_q)
         t6 = time.perf_counter()
         times["blend"] = 1e3 * (t6 - t5)
@@ -513,13 +518,17 @@ class Adapter:
         self._cl_limb = np.array(limb, dtype=np.int64)
 
     def _limb_clearance(self, root1: np.ndarray, reg: float, tmp: float,
-                        x_prev: np.ndarray, flags: list[str]) -> bool:
+                        x_prev: np.ndarray | None, flags: list[str] | None) -> bool:
         """Re-solve each limb with clearance hinges where its bones cut remote furniture.
 
-        Works on self._Rl (pos/_Rw hold its FK, self._Rl_pre the pose before the limb stage);
-        the limb's targets and weights are those of its Sec. 7.3 stage, warm-started from its
-        solution. Objects whose bounds (grown by the clearance) hold no limb point are skipped.
-        Returns True if a limb changed (pos/_Rw then hold the new FK).
+        Works on self._Rl (pos/_Rw hold its FK). With ``x_prev`` (the limb stage pass) the limb
+        starts from self._Rl_pre (the pose before the limb stage) with its Sec. 7.3 targets
+        and weights, warm-started from its solution, and the result is stored as the limb
+        solution. With ``x_prev`` None (after the blend, whose lag lets a bone sink back in)
+        the limb starts from the current pose, its end effector held where it is (weight
+        lambda_o_limb): the smallest push out, not stored. Objects whose bounds (grown by the
+        clearance) hold no limb point are skipped. True if a limb changed (pos/_Rw then hold
+        the new FK).
         """
         cfg = self.config
         eps = cfg.refine_eps
@@ -562,18 +571,24 @@ class Adapter:
                 sel = limb[idx] == k
                 jk = self._limb_joints[k]
                 self._Rl_b[:] = self._Rl
-                self._Rl_b[jk] = self._Rl_pre[jk]
                 self._pt_eff[:] = self.effectors[k]
-                xk = self._x_limb[k].copy()
+                if x_prev is not None:
+                    self._Rl_b[jk] = self._Rl_pre[jk]
+                    xk, xp = self._x_limb[k].copy(), x_prev[k].copy()
+                    tgt, sw, tw = self._limb_targets[k], self._limb_sw[k], tmp
+                else:
+                    xk, xp = np.zeros(6), np.zeros(6)
+                    tgt = np.stack([self._pos[self.effectors[k]]] * 2)
+                    sw, tw = np.array([math.sqrt(cfg.lambda_o_limb), 0.0]), 0.0
                 solve_stage_clear(self.km.parents, self.km.offsets, self.km.ancestor, root1,
-                                  self._Rl_b, jk, False, self._pt_eff, self._limb_targets[k],
-                                  self._limb_sw[k], self._empty_i, self._empty_p, self._empty_v,
-                                  self._empty_v, J[idx[sel]], off[idx[sel]], nrm[sel], b[sel],
-                                  np.full(int(sel.sum()), w), reg, tmp, x_prev[k].copy(),
-                                  cfg.max_iter_limb, cfg.solver_tol, xk, self._Rl, self._pos,
-                                  self._Rw, self._info)
-                self._x_limb[k] = xk
-                if f"clear_{_LIMBS[k]}" not in flags:
+                                  self._Rl_b, jk, False, self._pt_eff, tgt, sw, self._empty_i,
+                                  self._empty_p, self._empty_v, self._empty_v, J[idx[sel]],
+                                  off[idx[sel]], nrm[sel], b[sel], np.full(int(sel.sum()), w),
+                                  reg, tw, xp, cfg.max_iter_limb, cfg.solver_tol, xk, self._Rl,
+                                  self._pos, self._Rw, self._info)
+                if x_prev is not None:
+                    self._x_limb[k] = xk
+                if flags is not None and f"clear_{_LIMBS[k]}" not in flags:
                     flags.append(f"clear_{_LIMBS[k]}")
                 changed = True
         return changed
