@@ -112,7 +112,7 @@ class AdapterConfig:
     limb_clearance: bool = False
     limb_clearance_margin: float = 0.01  # m
     lambda_clearance: float = 100.0
-    limb_clearance_iters: int = 2
+    limb_clearance_iters: int = 3
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
     # (bench.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.

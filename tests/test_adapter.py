@@ -628,3 +628,117 @@ def test_generated_walk_feet_stay_planted_in_a_scaled_room(size: float, tmp_path
         assert stance.mean() > 0.3  # a walk: each foot stands about a third of the time or more
         assert np.percentile(va[stance], 90) < 0.02
         assert np.median(va[stance]) < 0.005
+
+
+# ---------------------------------------------------------------- limb clearance (beyond Sec. 8)
+def _limb_depth(m: Motion, roles, scene: Scene, radii=(0.045, 0.04, 0.07, 0.05)) -> np.ndarray:
+    """Per-frame max penetration (m) of the limb capsules (dense: 40 points a bone) into objects."""
+    pos = m.positions()
+    t = np.linspace(0.0, 1.0, 40)
+    out = np.zeros(len(m))
+    for s in (0, 1):
+        chains = [(roles.shoulder[s], roles.elbow[s], radii[0]),
+                  (roles.elbow[s], roles.hand[s], radii[1]),
+                  (roles.hip[s], roles.knee[s], radii[2]),
+                  (roles.knee[s], roles.foot[s], radii[3])]
+        for a, b, r in chains:
+            p = pos[:, a, None] + t[None, :, None] * (pos[:, b] - pos[:, a])[:, None]
+            for obj in scene.objects.values():
+                sd = obj.signed_distance(p.reshape(-1, 3)).reshape(len(m), -1)
+                out = np.maximum(out, np.maximum(r - sd, 0.0).max(axis=1))
+    return out
+
+
+def _raised_knee(skel, frames: int = 30):
+    """Still pose: left thigh raised forward horizontally (hip and knee flexed 90 deg), a box
+    under the thigh (x from 10 cm past the hip to 12 cm before the knee, inner edge on the
+    thigh axis) whose top is 10 cm below the thigh capsule locally and cuts 5 cm into it in the
+    remote room (height scaled, importance thresholds tiny: the avatar pose is the user's)."""
+    roles = roles_for(skel)
+    lat, fwd = _lateral_flex(skel, roles)
+    q = np.zeros((skel.n_joints, 4))
+    q[:, 0] = 1.0
+    q[roles.hip[0]] = rotvec_to_quat(-0.5 * math.pi * lat)
+    q[roles.knee[0]] = rotvec_to_quat(0.5 * math.pi * lat)
+    for s, sign in ((0, 1.0), (1, -1.0)):
+        q[roles.shoulder[s]] = rotvec_to_quat(-sign * 1.2 * fwd)
+    pos, _ = fk(skel, np.zeros(3), q)
+    root = np.array([0.0, 0.0, 0.08 - pos[roles.foot[1], 2]])
+    pos, _ = fk(skel, root, q)
+    hip, knee = pos[roles.hip[0]], pos[roles.knee[0]]
+    thigh_z = 0.5 * (hip[2] + knee[2])
+    x0, x1 = float(hip @ fwd) + 0.10, float(knee @ fwd) - 0.12
+    y_in = float(0.5 * (hip + knee) @ lat)
+    top = thigh_z - 0.07 - 0.10
+    c = 0.5 * (x0 + x1) * fwd + (y_in + 0.25) * lat
+    box = (np.array([c[0], c[1], top / 2]), np.array([0.5 * (x1 - x0), 0.25, top / 2]),
+           math.atan2(fwd[1], fwd[0]))
+    new_top = thigh_z - 0.07 + 0.05
+    pair = make_pair({"box": box}, obj_tf={"box": (0.0, (0.0, 0.0), new_top / top)},
+                     floor_follows=False)
+    motion = Motion(skel, 120.0, np.tile(root, (frames, 1)), np.tile(q, (frames, 1, 1)),
+                    source="synthetic-knee")
+    return motion, pair
+
+
+def test_limb_clearance_pushes_a_thigh_out_of_a_box_edge(skel) -> None:
+    clip, pair = _raised_knee(skel)
+    roles = roles_for(skel)
+    cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)})
+    user = _limb_depth(clip, roles, pair.local)
+    plain = Adapter(pair, skel, roles, cfg).run(clip)
+    off = _limb_depth(plain, roles, pair.remote)
+    ad = Adapter(pair, skel, roles, cfg.replace(limb_clearance=True))
+    avatar, diags = ad.run(clip, return_diagnostics=True)
+    on = _limb_depth(avatar, roles, pair.remote)
+    assert user.max() == 0.0 and off.min() > 0.045  # the paper's stages leave the 5 cm cut
+    assert on.max() < 0.01
+    assert all("clear_lfoot" in d.flags for d in diags)
+    # the rest of the body is untouched and the foot moves < 10 cm (E_f keeps it near)
+    pa, pp = _positions(avatar)[-1], _positions(plain)[-1]
+    others = [j for j in range(skel.n_joints) if j not in (roles.knee[0], roles.foot[0])
+              and not Adapter(pair, skel, roles).km.ancestor[roles.knee[0], j]]
+    assert np.abs(pa[others] - pp[others]).max() < 1e-9
+    assert np.linalg.norm(pa[roles.foot[0]] - pp[roles.foot[0]]) < 0.10
+
+
+def test_limb_clearance_identity_rooms_stay_exact(walk: Motion, skel) -> None:
+    boxes = {"chair": ((1.0, 0.8, 0.25), (0.25, 0.25, 0.25), 0.3)}
+    local = _scene("local", ROOM, boxes)
+    same = SpacePair("same", Path("same"), local, local)
+    cfg = AdapterConfig(limb_clearance=True)
+    avatar = Adapter(same, walk.skeleton, roles_for(walk.skeleton), cfg).run(walk)
+    assert np.abs(_positions(avatar) - _positions(walk)).max() < 1e-3
+    clip, pair, _ = sit_clip(skel)
+    same = SpacePair("same", Path("same"), pair.local, pair.local)
+    roles = roles_for(skel)
+    a_on, d_on = Adapter(same, skel, roles, cfg).run(clip, return_diagnostics=True)
+    a_off = Adapter(same, skel, roles).run(clip)
+    assert _limb_depth(clip, roles, pair.local).max() > 0.0  # thighs do touch the seat
+    assert np.abs(a_on.rotations - a_off.rotations).max() < 1e-12
+    assert not any(f.startswith("clear_") for d in d_on for f in d.flags)
+
+
+def test_limb_clearance_keeps_a_hand_on_the_table(skel) -> None:
+    """User's hand and forearm on a table lowered 8 cm: the hand stays on the mapped target."""
+    roles = roles_for(skel)
+    clip, pos, R = _table_clip(skel, roles)
+    _, fwd = _lateral_flex(skel, roles)
+    rh = roles.hand[1]
+    probe = Adapter(make_pair({}), skel, roles)
+    tip = _hand_tip(probe, clip, 1)[0]
+    top = float(min(tip[2], pos[rh, 2]))
+    center = np.array([tip[0], tip[1], 0.0]) + 0.3 * np.r_[fwd[:2], 0]
+    center[2] = top / 2
+    table = (center, np.array([0.4, 0.4, top / 2]), 0.2)
+    new_top = top - 0.08
+    pair = make_pair({"table": table},
+                     obj_tf={"table": (math.radians(30), (0.0, 0.0), new_top / top)})
+    ad = Adapter(pair, skel, roles, AdapterConfig(limb_clearance=True))
+    avatar, diags = ad.run(clip, return_diagnostics=True)
+    pa = _positions(avatar)[-1]
+    assert np.linalg.norm(pa[rh] - diags[-1].targets_O[2]) < 0.02
+    assert abs((pa[rh, 2] - new_top) - (pos[rh, 2] - top)) < 0.02
+    # the forearm is no deeper in the table than the user's is in theirs (+5 mm)
+    user = _limb_depth(clip, roles, pair.local)
+    assert _limb_depth(avatar, roles, pair.remote)[-1] < user[-1] + 0.005
