@@ -108,7 +108,12 @@ class AdapterConfig:
     # c = min(radius + limb_clearance_margin, the user's own clearance at the same point in
     # the local room): only what the adaptation adds is pushed out, so user contacts stay and
     # identical rooms stay exact. The signed distance is linearised at the pose, re-linearised
-    # limb_clearance_iters times. False = paper (default chosen from the bench, docs/STUDIES.md).
+    # limb_clearance_iters times. False = paper, and the default: on the bench it cuts demo
+    # tps furniture pen. 0.022 -> 0.001 m and locomotion collisions 16 -> 0 (recall 1.0, jerk
+    # +4 %), CMU corridor 16_11 / 10_04 / 05_01 pen. 0.048 / 0.038 / 0.102 -> 0.000 / 0.005 /
+    # 0.044 m (jerk +4 / 0 / +9 %), median latency < 0.5 ms; but on the generated office clip
+    # one joint jumps 21 cm between two frames (tests/test_adapter.py office identity test), so
+    # it is not on by default until that is understood.
     limb_clearance: bool = False
     limb_clearance_margin: float = 0.01  # m
     lambda_clearance: float = 100.0

@@ -684,7 +684,7 @@ def _raised_knee(skel, frames: int = 30):
 def test_limb_clearance_pushes_a_thigh_out_of_a_box_edge(skel) -> None:
     clip, pair = _raised_knee(skel)
     roles = roles_for(skel)
-    cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)})
+    cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)}, limb_clearance=False)
     user = _limb_depth(clip, roles, pair.local)
     plain = Adapter(pair, skel, roles, cfg).run(clip)
     off = _limb_depth(plain, roles, pair.remote)
@@ -713,7 +713,7 @@ def test_limb_clearance_identity_rooms_stay_exact(walk: Motion, skel) -> None:
     same = SpacePair("same", Path("same"), pair.local, pair.local)
     roles = roles_for(skel)
     a_on, d_on = Adapter(same, skel, roles, cfg).run(clip, return_diagnostics=True)
-    a_off = Adapter(same, skel, roles).run(clip)
+    a_off = Adapter(same, skel, roles, cfg.replace(limb_clearance=False)).run(clip)
     assert _limb_depth(clip, roles, pair.local).max() > 0.0  # thighs do touch the seat
     assert np.abs(a_on.rotations - a_off.rotations).max() < 1e-12
     assert not any(f.startswith("clear_") for d in d_on for f in d.flags)
