@@ -113,14 +113,6 @@ def _chain_between(skel: Skeleton, top: int, bottom: int) -> list[int]:
     return chain[chain.index(top) + 1:]
 
 
-def _descendants(skel: Skeleton, j: int) -> set[int]:
-    out: set[int] = set()
-    for c in range(j + 1, skel.n_joints):
-        if skel.parents[c] == j or skel.parents[c] in out:
-            out.add(c)
-    return out
-
-
 def _bone_radii(skel: Skeleton, roles: Roles, shape: BodyShape) -> dict[int, float]:
     """Radius of the bone ending at each joint (parent -> j), for bones that get a capsule."""
     r: dict[int, float] = {}

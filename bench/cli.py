@@ -27,7 +27,6 @@ COMMANDS: dict[str, str] = {
     "tune": "bench.cmd_tune",
     "gate": "bench.cmd_gate",
     "report": "bench.cmd_report",
-    "info": "bench.cmd_info",
 }
 
 

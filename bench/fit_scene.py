@@ -4,7 +4,8 @@
 sustained contacts and builds a local room in which they are real and the motion is collision-free:
 
 - a foot held still above the floor (a stance on a raised surface, as in 03_01/03_02) -> a box
-  whose top is ``surface_gap`` below the lowest still foot point of those stances;
+  whose top is the probe's sole depth (BodyShape.toe_clearance) below the lowest toe of those
+  stances;
 - a hand held still at surface height (0.45-1.3 m), away from the body -> a table top under it;
 - the pelvis low and static (sitting) -> a chair whose seat top is ``volume_gap`` below the
   pelvis's body volume (the probe's pelvis capsules, bench.avatar_model BodyShape);
@@ -43,7 +44,6 @@ class FitConfig:
     min_stance_s: float = 0.1
     foot_clearance: float = 0.02  # joint centres / End Sites sit this far above the ground
     raised_min: float = 0.10  # m, a stance this much above the floor stands on something
-    surface_gap: float = 0.01  # fitted surface this far below the lowest contact point
     hand_speed: float = 0.1  # m/s
     min_hand_s: float = 0.5
     hand_z: tuple[float, float] = (0.45, 1.3)  # m, surface heights a hand can rest on
@@ -130,7 +130,7 @@ class FitResult:
     floor_shift: float
     contacts: list[Contact]
     objects: list[FittedObject]
-    obstacle_clearance: float | None = None
+    obstacle_clearance: float | None = None  # m, set when walking obstacles were placed
     notes: list[str] = field(default_factory=list)
     checked: np.ndarray | None = None  # (F,) frames checked for penetration (not around jumps)
 

@@ -176,7 +176,7 @@ class SideBySide:
     """Local room + user (left) and remote room + avatar (right), rendered frame by frame."""
 
     def __init__(self, user: Motion, avatar: Motion, pair: Any, roles: Roles,
-                 view: ViewConfig | None = None, cp_avatar: Any = None) -> None:
+                 view: ViewConfig | None = None) -> None:
         view = view or ViewConfig()
         view = replace(view, width=_even(view.width), height=_even(view.height))
         if user.skeleton.n_joints != avatar.skeleton.n_joints:
