@@ -26,6 +26,13 @@ from numba import njit
 from .kinematics import expmap_into, fk_into, right_jacobian_into
 
 
+@njit(cache=True, inline="always")
+def _w_cross(w0, w1, w2, p, o):
+    """w x (p - o): velocity of point ``p`` for a unit rotation rate ``w`` about joint ``o``."""
+    d0, d1, d2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+    return w1 * d2 - w2 * d1, w2 * d0 - w0 * d2, w0 * d1 - w1 * d0
+
+
 @njit(cache=True)
 def _evaluate(x, want_jac, parents, offsets, anc, root0, Rl0, var_joints, use_trans,
               pt_joint, pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, pl_joint, pl_off,
@@ -125,31 +132,23 @@ def _evaluate(x, want_jac, parents, offsets, anc, root0, Rl0, var_joints, use_tr
             for i in range(P):
                 e = pt_joint[i]
                 if anc[j, e]:
-                    d0 = pos[e, 0] - pos[j, 0]
-                    d1 = pos[e, 1] - pos[j, 1]
-                    d2 = pos[e, 2] - pos[j, 2]
-                    Jm[row, col] = pt_sw[i] * (w1 * d2 - w2 * d1)
-                    Jm[row + 1, col] = pt_sw[i] * (w2 * d0 - w0 * d2)
-                    Jm[row + 2, col] = pt_sw[i] * (w0 * d1 - w1 * d0)
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[e], pos[j])
+                    Jm[row, col] = pt_sw[i] * c0
+                    Jm[row + 1, col] = pt_sw[i] * c1
+                    Jm[row + 2, col] = pt_sw[i] * c2
                 row += 3
             for i in range(Q):
                 b = rc_base[i]
                 if active[i] and anc[j, b]:
-                    d0 = pos[b, 0] - pos[j, 0]
-                    d1 = pos[b, 1] - pos[j, 1]
-                    d2 = pos[b, 2] - pos[j, 2]
-                    g = (bhat[i, 0] * (w1 * d2 - w2 * d1) + bhat[i, 1] * (w2 * d0 - w0 * d2)
-                         + bhat[i, 2] * (w0 * d1 - w1 * d0))
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[b], pos[j])
+                    g = bhat[i, 0] * c0 + bhat[i, 1] * c1 + bhat[i, 2] * c2
                     Jm[row, col] = -rc_sw[i] * g
                 row += 1
             for i in range(L):
                 jp = pl_joint[i]
                 if pl_act[i] and anc[j, jp]:
-                    d0 = pl_p[i, 0] - pos[j, 0]
-                    d1 = pl_p[i, 1] - pos[j, 1]
-                    d2 = pl_p[i, 2] - pos[j, 2]
-                    g = (pl_n[i, 0] * (w1 * d2 - w2 * d1) + pl_n[i, 1] * (w2 * d0 - w0 * d2)
-                         + pl_n[i, 2] * (w0 * d1 - w1 * d0))
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pl_p[i], pos[j])
+                    g = pl_n[i, 0] * c0 + pl_n[i, 1] * c1 + pl_n[i, 2] * c2
                     Jm[row, col] = -pl_sw[i] * g
                 row += 1
     row = 3 * P + Q + L

@@ -273,7 +273,10 @@ def _hand_tip(adapter: Adapter, m: Motion, side: int) -> np.ndarray:
     return pos[:, own] + np.einsum("fab,b->fa", R[:, own], off)
 
 
-def test_hand_on_table_top_follows_lower_rotated_table(skel) -> None:
+def _lowered_rotated_table(skel):
+    """A user resting the right hand on a local table; the remote table is 8 cm lower and
+    turned 30 deg. Returns (roles, clip, user joint positions, right hand, local top, remote
+    top, pair)."""
     roles = roles_for(skel)
     clip, pos, R = _table_clip(skel, roles)
     _, fwd = _lateral_flex(skel, roles)
@@ -287,6 +290,11 @@ def test_hand_on_table_top_follows_lower_rotated_table(skel) -> None:
     new_top = top - 0.08
     pair = make_pair({"table": table},
                      obj_tf={"table": (math.radians(30), (0.0, 0.0), new_top / top)})
+    return roles, clip, pos, rh, top, new_top, pair
+
+
+def test_hand_on_table_top_follows_lower_rotated_table(skel) -> None:
+    roles, clip, pos, rh, top, new_top, pair = _lowered_rotated_table(skel)
     ad = Adapter(pair, skel, roles)
     avatar, diags = ad.run(clip, return_diagnostics=True)
     assert diags[-1].importance[2] > 0.5 and diags[-1].closest_object == "table"
@@ -721,19 +729,7 @@ def test_limb_clearance_identity_rooms_stay_exact(walk: Motion, skel) -> None:
 
 def test_limb_clearance_keeps_a_hand_on_the_table(skel) -> None:
     """User's hand and forearm on a table lowered 8 cm: the hand stays on the mapped target."""
-    roles = roles_for(skel)
-    clip, pos, R = _table_clip(skel, roles)
-    _, fwd = _lateral_flex(skel, roles)
-    rh = roles.hand[1]
-    probe = Adapter(make_pair({}), skel, roles)
-    tip = _hand_tip(probe, clip, 1)[0]
-    top = float(min(tip[2], pos[rh, 2]))
-    center = np.array([tip[0], tip[1], 0.0]) + 0.3 * np.r_[fwd[:2], 0]
-    center[2] = top / 2
-    table = (center, np.array([0.4, 0.4, top / 2]), 0.2)
-    new_top = top - 0.08
-    pair = make_pair({"table": table},
-                     obj_tf={"table": (math.radians(30), (0.0, 0.0), new_top / top)})
+    roles, clip, pos, rh, top, new_top, pair = _lowered_rotated_table(skel)
     ad = Adapter(pair, skel, roles, AdapterConfig(limb_clearance=True))
     avatar, diags = ad.run(clip, return_diagnostics=True)
     pa = _positions(avatar)[-1]
