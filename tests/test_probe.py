@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from types import SimpleNamespace
 
@@ -159,6 +160,8 @@ def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel):
     try:
         select_gl()
     except BenchError as e:
+        if os.environ.get("AVATAR_ADAPT_REQUIRE_GL") == "1":  # CI installs EGL/OSMesa: must run
+            pytest.fail(f"{e}; AVATAR_ADAPT_REQUIRE_GL=1 makes this a failure")
         pytest.skip(str(e))
     F = 10
     root = np.tile([0.0, 0.0, SOLE_BELOW_ROOT], (F, 1))
