@@ -10,11 +10,9 @@ No MuJoCo import here: the per-frame method runs on plain arrays. The public API
 - the method (Sec. 5-8): :class:`AdapterConfig`, :class:`Adapter`, :class:`AvatarFrame`
 """
 
-from .adapter import Adapter, AvatarFrame
-from .asf import read_asf_amc
-from .bvh import iter_bvh, read_bvh, write_bvh
-from .config import AdapterConfig
-from .errors import (
+from adapter.adapter import Adapter, AvatarFrame
+from adapter.config import AdapterConfig
+from adapter.errors import (
     AdapterError,
     ASFError,
     BVHError,
@@ -23,9 +21,11 @@ from .errors import (
     MotionError,
     RolesError,
 )
-from .mapping import AffineMap, IdentityMap, SpaceMapping, TPSMap
-from .roles import Roles, roles_for
-from .skeleton import Frame, Motion, Skeleton, fk
+from adapter.mapping.space import AffineMap, IdentityMap, SpaceMapping, TPSMap
+from adapter.motion.asf import read_asf_amc
+from adapter.motion.bvh import iter_bvh, read_bvh, write_bvh
+from adapter.motion.roles import Roles, roles_for
+from adapter.motion.skeleton import Frame, Motion, Skeleton, fk
 
 __all__ = [
     "ASFError", "AdapterError", "BVHError", "ConfigError", "MappingError", "MotionError",

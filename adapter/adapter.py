@@ -32,20 +32,20 @@ from typing import Any
 
 import numpy as np
 
-from .config import AdapterConfig
-from .errors import AdapterError
-from .importance import importance
-from .kinematics import (
+from adapter.config import AdapterConfig
+from adapter.errors import AdapterError
+from adapter.importance import importance
+from adapter.kinematics import (
     KinematicModel,
     blend_corrections,
     fk_into,
     mats_to_quats,
     quats_to_mats,
 )
-from .refine import lift_rotation, soft_lift, tip_depths
-from .skeleton import Frame, Motion, Skeleton
-from .solver import solve_limbs, solve_stage, solve_stage_clear
-from .targets import (
+from adapter.motion.skeleton import Frame, Motion, Skeleton
+from adapter.refine import lift_rotation, soft_lift, tip_depths
+from adapter.solver import solve_limbs, solve_stage, solve_stage_clear
+from adapter.targets import (
     SceneDistances,
     clearance_targets,
     closest_object,
@@ -104,7 +104,7 @@ class Adapter:
         self.skeleton = skeleton
         self.roles = roles
         if mapping is None:
-            from .mapping import SpaceMapping
+            from adapter.mapping.space import SpaceMapping
 
             mapping = SpaceMapping.from_pair(pair, method=cfg.method)
         self.mapping = mapping

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError
+from adapter.errors import ConfigError
 
 FALLOFFS = ("cosine", "linear", "smoothstep", "inverse")
 MAPPING_METHODS = ("tps", "affine", "naive")
@@ -119,7 +119,7 @@ class AdapterConfig:
     lambda_clearance: float = 100.0
     limb_clearance_iters: int = 3
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
-    # (bench.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
+    # (bench.probe.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.
     limb_radii: tuple[float, float, float, float] = (0.045, 0.04, 0.07, 0.05)
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);

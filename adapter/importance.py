@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ConfigError
+from adapter.errors import ConfigError
 
 
 def importance(d: np.ndarray, delta: np.ndarray | float, falloff: str = "cosine") -> np.ndarray:

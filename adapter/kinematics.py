@@ -2,7 +2,7 @@
 
 Glossary: ``Rl`` local rotation matrices (J, 3, 3), ``Rw`` world rotations (J, 3, 3), ``pos``
 world joint positions (J, 3); ``parents`` (J,) int64 with -1 for the root, parents first.
-FK is p_j = p_parent + Rw_parent @ offset_j, Rw_j = Rw_parent @ Rl_j (as adapter.skeleton.fk),
+FK is p_j = p_parent + Rw_parent @ offset_j, Rw_j = Rw_parent @ Rl_j (as adapter.motion.skeleton.fk),
 written out as scalar loops so one full-body pass over 43 joints costs about a microsecond.
 All functions write into preallocated arrays: nothing big is allocated per frame.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .skeleton import Skeleton
+from adapter.motion.skeleton import Skeleton
 
 
 @njit(cache=True)

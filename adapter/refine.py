@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .targets import signed_distances
+from adapter.targets import signed_distances
 
 
 def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: float = 0.0,

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kinematics import expmap_into, fk_into, right_jacobian_into
+from adapter.kinematics import expmap_into, fk_into, right_jacobian_into
 
 
 @njit(cache=True, inline="always")

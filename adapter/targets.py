@@ -18,7 +18,7 @@ _Z = np.array([0.0, 0.0, 1.0])
 
 
 class PointMap(Protocol):
-    """The part of adapter.mapping's Mapping interface the adapter uses."""
+    """The part of adapter.mapping.space's Mapping interface the adapter uses."""
 
     def map(self, P: np.ndarray) -> np.ndarray: ...
 

@@ -1,5 +1,5 @@
 """``python -m bench`` is the same as ``avatar-bench``."""
 
-from .cli import main
+from bench.cli import main
 
 raise SystemExit(main())

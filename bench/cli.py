@@ -13,20 +13,20 @@ import sys
 
 # command name -> module; a module that does not exist yet is left out of the CLI.
 COMMANDS: dict[str, str] = {
-    "demo": "bench.cmd_demo",
-    "adapt": "bench.cmd_adapt",
-    "render": "bench.cmd_render",
-    "perf": "bench.perf",
-    "check-pair": "bench.cmd_check_pair",
-    "generate": "bench.cmd_generate",
-    "fit-scene": "bench.cmd_fit_scene",
-    "convert": "bench.cmd_convert",
-    "inspect": "bench.cmd_inspect",
-    "corpus": "bench.cmd_corpus",
-    "sweep": "bench.cmd_sweep",
-    "tune": "bench.cmd_tune",
-    "gate": "bench.cmd_gate",
-    "report": "bench.cmd_report",
+    "demo": "bench.commands.demo",
+    "adapt": "bench.commands.adapt",
+    "render": "bench.commands.render",
+    "perf": "bench.commands.perf",
+    "check-pair": "bench.commands.check_pair",
+    "generate": "bench.commands.generate",
+    "fit-scene": "bench.commands.fit_scene",
+    "convert": "bench.commands.convert",
+    "inspect": "bench.commands.inspect",
+    "corpus": "bench.commands.corpus",
+    "sweep": "bench.commands.sweep",
+    "tune": "bench.commands.tune",
+    "gate": "bench.commands.gate",
+    "report": "bench.commands.report",
 }
 
 

@@ -16,9 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from adapter.skeleton import Motion
-
-from .errors import BenchError
+from adapter.motion.skeleton import Motion
+from bench.errors import BenchError
 
 
 @dataclass
@@ -26,7 +25,7 @@ class LoadedClip:
     """A user motion ready for the adapter: grounded, T-pose dropped, with what was done to it."""
 
     motion: Motion  # finite everywhere (NaN frames of the file held at the last good frame)
-    labels: Any = None  # bench.labels.Labels or None
+    labels: Any = None  # bench.motion_gen.labels.Labels or None
     name: str = ""
     notes: dict[str, Any] = field(default_factory=dict)
     stream: Motion | None = None  # the frames as the file gave them, NaNs included, if any
@@ -51,13 +50,13 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     """Load a BVH (or AMC with ``asf``) as the adapter's user stream, with labels if beside it.
 
     A rest pose at frame 0 (CMU) is dropped unless ``keep_rest``. The clip's sanity report
-    (bench.sanity) rides along in ``notes["anomalies"]`` so a bad clip is never mistaken for a
+    (bench.clips.sanity) rides along in ``notes["anomalies"]`` so a bad clip is never mistaken for a
     bad adapter. ``ground`` shifts a real clip rigidly so its stance feet are on z = 0 (CMU floors
     are off by 2-6 cm, NOTES.md); generated clips (labels beside them) are left as they are.
     An AMC without ``asf`` uses the subject's ASF beside it (``16_11.amc`` -> ``16.asf``).
     """
-    from .sanity import inspect_motion
-    from .sanity import load_clip as read_clip
+    from bench.clips.sanity import inspect_motion
+    from bench.clips.sanity import load_clip as read_clip
 
     path = Path(path)
     if not path.exists():
@@ -75,7 +74,7 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     if bad.any():
         notes["nan_frames"] = int(bad.sum())
     if not keep_rest and not path.with_suffix(".labels.csv").exists():
-        from .fit_scene import glitches
+        from bench.spaces.fit_scene import glitches
 
         lead, _ = glitches(motion)
         if lead:  # the cgspeed files blend out of the T-pose over their first frames
@@ -84,14 +83,14 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
             notes["first_file_frame"] = info.first_frame + lead
             notes["dropped_blend_in_frames"] = lead
     if fps and abs(fps - motion.fps) > 1e-6:
-        from adapter.resample import resample
+        from adapter.motion.resample import resample
 
         motion, stream = resample(motion, fps), None  # resampled frames are all held-filled
         notes["resampled_fps"] = fps
     labels = None
     lab_path = path.with_suffix(".labels.csv")
     if lab_path.exists():
-        from bench.labels import read_labels
+        from bench.motion_gen.labels import read_labels
 
         labels = read_labels(lab_path)
         if len(labels) != len(motion):
@@ -101,7 +100,7 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     notes["anomalies"] = [" ".join(str(e).split()) for e in report.anomalies
                           if e.kind != "frozen"]
     if ground and labels is None:
-        from .sanity import ground_motion
+        from bench.clips.sanity import ground_motion
 
         motion, offset = ground_motion(motion, report.floor_z)
         if stream is not None:
@@ -134,7 +133,7 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
     ``mode``: "auto" (move only if needed), "always", "none". Generated clips (with labels)
     were made for their room and are never moved.
     """
-    from .placement import fits_as_is, place_in_room
+    from bench.clips.placement import fits_as_is, place_in_room
 
     if mode == "none" or clip.labels is not None:
         return clip
@@ -146,7 +145,7 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
                                         "clearance_m": pl.clearance_m})
     stream = None
     if clip.stream is not None:
-        from .placement import move_on_floor
+        from bench.clips.placement import move_on_floor
 
         stream = move_on_floor(clip.stream, pl.yaw_rad, np.asarray(pl.pivot), np.asarray(pl.shift))
     return LoadedClip(motion, clip.labels, clip.name, notes, stream)
@@ -154,7 +153,7 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
 
 def default_clip() -> tuple[LoadedClip, Any]:
     """The embedded default: the generated office clip and the office pair."""
-    from bench.motion_gen import default_clip as _default
+    from bench.motion_gen.generator import default_clip as _default
 
     motion, labels, pair = _default()
     return LoadedClip(motion, labels, "office_default", {"generated": True}), pair
@@ -179,13 +178,13 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
                roles=None, physics: bool = False) -> AdaptResult:
     """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` and measure both sides.
 
-    ``physics`` adds the root residual of bench.physics (force/torque MuJoCo's inverse dynamics
+    ``physics`` adds the root residual of bench.probe.residual (force/torque MuJoCo's inverse dynamics
     needs at the root beyond what the contacts can give, N/kg) to both blocks, ~0.4 ms/frame.
     """
     from adapter.adapter import Adapter
     from adapter.config import AdapterConfig
-    from adapter.roles import roles_for
-    from bench.evaluate import evaluate
+    from adapter.motion.roles import roles_for
+    from bench.evaluation.evaluate import evaluate
 
     if isinstance(clip, Motion):
         clip = LoadedClip(clip, labels)
@@ -211,7 +210,7 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
         "user": ev.summary["user"],
         "clip_notes": clip.notes,
     }
-    from bench.study_metrics import add_study_metrics  # Figs. 11, 15, 16 study metrics
+    from bench.evaluation.study_metrics import add_study_metrics  # Figs. 11, 15, 16 study metrics
 
     add_study_metrics(metrics, motion, avatar, diags, pair, roles, adapter.mapping.floor)
     per_frame = dict(ev.per_frame)
@@ -228,9 +227,8 @@ def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str |
                   extra: dict | None = None) -> Path:
     """Write avatar.bvh, metrics.json, frames.csv and paths.png to ``out`` atomically
     (a temporary folder beside it, moved into place), so a failed run leaves no partial files."""
-    from adapter.bvh import write_bvh
-
-    from .plot_paths import plot_paths
+    from adapter.motion.bvh import write_bvh
+    from bench.reports.paths import plot_paths
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,23 +1,23 @@
 """Plausibility metrics: pure functions on arrays, each with its formula and unit."""
 
-from .contact import (
+from metrics.contact import (
     CONTACT_DIST_M,
     contact_error,
     contact_scores,
     contacts_from_distance,
     contacts_from_labels,
 )
-from .locomotion import foot_strikes, locomotion_collision_frames, planted, step_lengths
-from .penetration import (
+from metrics.locomotion import foot_strikes, locomotion_collision_frames, planted, step_lengths
+from metrics.penetration import (
     furniture_penetration,
     ground_float,
     ground_penetrate,
     non_collision_fraction,
 )
-from .room import outside_distance, room_exit
-from .skating import skate_mm, skate_ratio
-from .smoothness import acceleration, jerk, smoothness
-from .timing import timing_summary
+from metrics.room import outside_distance, room_exit
+from metrics.skating import skate_mm, skate_ratio
+from metrics.smoothness import acceleration, jerk, smoothness
+from metrics.timing import timing_summary
 
 __all__ = [
     "CONTACT_DIST_M", "acceleration", "contact_error", "contact_scores",

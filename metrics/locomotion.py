@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .penetration import DEEP_M
-from .skating import SPEED_WINDOW_S
+from metrics.penetration import DEEP_M
+from metrics.skating import SPEED_WINDOW_S
 
 MIN_SWING_S = 0.15  # a foot must be unplanted this long before a new footfall counts
 PLANT_SPEED_MPS = 0.3

@@ -10,8 +10,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_adapter_package_does_not_import_mujoco():
-    code = ("import sys, adapter, adapter.adapter, adapter.mapping, adapter.bvh, adapter.asf; "
-            "print('mujoco' in sys.modules)")
+    code = ("import sys, adapter, adapter.adapter, adapter.mapping.space, adapter.motion.bvh, "
+            "adapter.motion.asf; print('mujoco' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                        cwd=REPO)
     assert r.returncode == 0, r.stderr

@@ -6,11 +6,11 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from adapter.bvh import read_bvh, write_bvh
 from adapter.errors import MappingError
-from adapter.rotations import mat_to_quat, quat_to_mat, quat_to_rotvec, rotvec_to_mat
-from adapter.skeleton import Motion, Skeleton
-from adapter.tps import AffineMap, TPSMap
+from adapter.mapping.tps import AffineMap, TPSMap
+from adapter.motion.bvh import read_bvh, write_bvh
+from adapter.motion.rotations import mat_to_quat, quat_to_mat, quat_to_rotvec, rotvec_to_mat
+from adapter.motion.skeleton import Motion, Skeleton
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -1,0 +1,1 @@
+"""Clips into the bench: sanity report and placement of a real clip in a room."""

@@ -1,0 +1,45 @@
+"""``avatar-bench convert``: ASF/AMC (or BVH) -> BVH, optionally resampled to another frame rate."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "convert an AMC (with --asf) or BVH clip to BVH, optionally resampling with --fps"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("clip", help="input motion: .amc (needs --asf) or .bvh")
+    p.add_argument("--asf", help="ASF skeleton of an AMC clip")
+    p.add_argument("--out", required=True, help="output .bvh file")
+    p.add_argument("--fps", type=float,
+                   help="output frame rate (default: the input's); resamples (slerp) if different")
+    p.add_argument("--amc-fps", type=float, default=120.0,
+                   help="capture rate of the AMC clip, which has no rate field (default: 120, CMU)")
+    p.add_argument("--scale", type=float,
+                   help="metres per BVH file unit (default: a BVH input's own; 0.01 = cm for AMC)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from adapter.motion.bvh import write_bvh
+    from adapter.motion.resample import resample
+    from bench.clips.sanity import load_clip
+    from bench.errors import BenchError
+
+    if Path(args.out).suffix.lower() != ".bvh":
+        raise BenchError(f"convert: --out {args.out}: only .bvh output is supported")
+    motion, info = load_clip(args.clip, asf=args.asf, fps=args.amc_fps, keep_rest=True)
+    scale = args.scale
+    if scale is None and info.fmt == "bvh":
+        scale = info.scale
+    src_fps = motion.fps
+    out = motion
+    if args.fps is not None and abs(args.fps - motion.fps) > 1e-9 * motion.fps:
+        out = resample(motion, args.fps)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    write_bvh(out, args.out, scale=scale)
+    print(f"wrote {args.out}: {len(out)} frames at {out.fps:g} fps "
+          f"(from {len(motion)} at {src_fps:g} fps), {out.skeleton.n_joints} joints, "
+          f"1 unit = {scale if scale is not None else 0.01:g} m")
+    return 0

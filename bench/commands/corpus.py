@@ -1,0 +1,46 @@
+"""``avatar-bench corpus``: every clip of a folder through adapt (tps and the two baselines).
+
+Writes OUT/corpus.csv, OUT/corpus.json and OUT/corpus.md (one row per clip x method; the markdown
+is the compact per-clip table of docs/CORPUS.md). Finished clips live in OUT/clips/; a rerun with
+the same settings skips them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+HELP = "run every clip of a folder through adapt (tps, affine, naive) into one table"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", required=True, help="folder of clips: *.bvh, *.amc with their "
+                   "subject's ASF beside them (16_11.amc + 16.asf); other files are skipped")
+    p.add_argument("--pair", required=True, help="pair folder or shipped pair name (office, "
+                   "lounge, corridor) for the clips that do not get a fitted pair")
+    p.add_argument("--methods", default="tps,affine,naive",
+                   help="comma list of tps,affine,naive (default: all three)")
+    p.add_argument("--fit", default="auto", choices=["auto", "always", "never"],
+                   help="fitted scene under the clip's contacts: auto = for clips with a seat or "
+                   "raised-foot contact (default), always, never")
+    p.add_argument("--workers", type=int, default=None,
+                   help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", required=True, help="output folder (a rerun resumes)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from bench.studies.corpus import STATUS_OK, run_corpus
+
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    t0 = time.perf_counter()
+    rows = run_corpus(args.data, args.pair, args.out, methods=methods, fit=args.fit,
+                      workers=args.workers, progress=not args.no_progress)
+    dt = time.perf_counter() - t0
+    clips = {r["clip"] for r in rows}
+    bad = sorted({r["clip"] for r in rows if r["status"] != STATUS_OK})
+    print(f"{len(clips)} clips x {len(methods)} methods = {len(rows)} rows in {dt:.1f} s; "
+          f"{len(bad)} clip(s) with errors" + (f": {', '.join(bad)}" if bad else ""))
+    print(f"wrote {args.out}/corpus.csv, corpus.json, corpus.md")
+    return 0

@@ -1,0 +1,47 @@
+"""``avatar-bench demo``: the embedded default, nothing to download.
+
+A generated user motion in the shipped ``office`` pair (walk in, sit, stand, touch the table, walk
+out), adapted with all three mappings side by side (tps, the paper's; affine, Jo et al. 2015;
+naive copy), with the key metrics printed as a table and each run's files written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+HELP = "run the embedded default (generated office clip) with tps, affine and naive mappings"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
+    p.add_argument("--methods", default="tps,affine,naive", help="comma-separated mappings")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from adapter.motion.roles import roles_for
+    from bench.commands.adapt import format_table
+    from bench.pipeline import adapt_clip, default_clip, write_outputs
+
+    t0 = time.perf_counter()
+    clip, pair = default_clip()
+    roles = roles_for(clip.motion.skeleton)
+    print(f"user motion: {clip.name}, {len(clip.motion)} frames at {clip.motion.fps:g} fps "
+          f"({clip.motion.duration:.1f} s), skeleton with {clip.motion.skeleton.n_joints} joints")
+    print(f"scene pair: {pair.name}: objects {', '.join(pair.object_names)}")
+    out = Path(args.out)
+    results = {}
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    for method in tqdm(methods, desc="adapting", unit="method"):
+        res = adapt_clip(pair, clip, method=method, roles=roles, physics=True)
+        write_outputs(res, clip, pair, roles, out / method)
+        results[method] = res.metrics
+    print(format_table(results))
+    (out / "summary.json").write_text(json.dumps(results, indent=2, default=float))
+    print(f"wrote {out}/<method>/(avatar.bvh, metrics.json, frames.csv, paths.png) and "
+          f"{out}/summary.json in {time.perf_counter() - t0:.1f} s")
+    return 0

@@ -1,0 +1,54 @@
+"""``avatar-bench generate``: a generated user clip (BVH) with its per-frame labels (CSV)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "generate a user motion in a local scene (BVH + CLIP.labels.csv)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", required=True, help="local scene MJCF, or a shipped pair name "
+                   "(office, lounge, corridor: uses its local.xml)")
+    p.add_argument("--script", help="action script TOML (default: walk in, sit on each seat, "
+                   "touch each table, walk out)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--skeleton", default="cmu", choices=["cmu", "mixamo"],
+                   help="built-in skeleton (default cmu)")
+    p.add_argument("--fps", type=float, default=120.0, help="frame rate (default 120)")
+    p.add_argument("--out", required=True, help="output CLIP.bvh (labels go to CLIP.labels.csv)")
+
+
+def labels_path(bvh: str | Path) -> Path:
+    """CLIP.labels.csv beside CLIP.bvh."""
+    bvh = Path(bvh)
+    return bvh.with_name(bvh.stem + ".labels.csv")
+
+
+def load_scene_arg(arg: str):  # noqa: ANN201 - returns mjcf_scenes.Scene
+    """A scene from an MJCF path or a shipped pair name (its local room)."""
+    from mjcf_scenes.loader import load_scene, pair_dir, shipped_pairs
+
+    if arg in shipped_pairs():
+        return load_scene(pair_dir(arg) / "local.xml")
+    return load_scene(arg)
+
+
+def run(args: argparse.Namespace) -> int:
+    from adapter.motion.bvh import write_bvh
+    from bench.motion_gen.generator import generate
+    from bench.motion_gen.skeletons import skeleton_by_name
+
+    scene = load_scene_arg(args.scene)
+    motion, labels = generate(scene, args.script, skeleton_by_name(args.skeleton), args.fps,
+                              args.seed)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_bvh(motion, out)
+    labels.write_csv(labels_path(out))
+    n_contact = sum(any(row) for row in labels.contacts)
+    print(f"wrote {out} ({motion.n_frames} frames, {motion.duration:.1f} s at {motion.fps:g} fps, "
+          f"{motion.skeleton.n_joints} joints) and {labels_path(out)} "
+          f"({n_contact} frames with contacts)")
+    return 0

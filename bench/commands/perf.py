@@ -1,0 +1,183 @@
+"""``avatar-bench perf`` (also ``python -m bench.commands.perf``): where the time goes, measured.
+
+Benchmarks, not timed tests: per-frame adapter latency (median, p99, per stage, solver iterations)
+against the lower bound measured in the same run, on a CMU walk and on the generated office
+interaction clip; forward kinematics (one frame and a whole clip); the environment mappings;
+MuJoCo probe throughput and the cost of the metrics per frame; total ``adapt`` time of the
+~20 s default clip. ``--json FILE`` writes every figure (keys ``adapter_ms_median``,
+``adapter_ms_p99``, ``lower_bound_ms_median`` refer to the office interaction clip).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.perf.mapping_timing import per_call_us
+
+HELP = "benchmark the adapter (latency per frame, per stage), FK, mappings, probe and metrics"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--walk", help="walking clip for the locomotion benchmark (default: CMU 07_01 "
+                   "from $AVATAR_ADAPT_DATA or ../shared/mocap/cmu, skipped if absent)")
+    p.add_argument("--pair", default="office", help="scene pair (default: office)")
+    p.add_argument("--json", help="also write the figures to this JSON file")
+
+
+def _walk_clip(arg: str | None):
+    from bench.pipeline import load_clip
+
+    if arg:
+        return load_clip(arg)
+    d = Path(os.environ.get("AVATAR_ADAPT_DATA",
+                            Path(__file__).resolve().parents[3] / "shared" / "mocap" / "cmu"))
+    f = d / "07_01.bvh"
+    return load_clip(f) if f.exists() else None
+
+
+def machine() -> str:
+    """One line naming the machine the figures come from."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    py = platform.python_version()
+    return f"{cpu}, {os.cpu_count()} cores, Python {py}, numpy {np.__version__}"
+
+
+def bench_fk(motion) -> dict[str, float]:
+    """FK three ways: the numpy reference on one frame and on the whole clip (analysis), and the
+    adapter's numba hot path (quaternions -> matrices -> positions into preallocated buffers)."""
+    from adapter.kinematics import fk_into, quats_to_mats
+    from adapter.motion.skeleton import fk
+
+    sk = motion.skeleton
+    one = per_call_us(lambda: fk(sk, motion.root_pos[0], motion.rotations[0]))
+    t0 = time.perf_counter()
+    fk(sk, motion.root_pos, motion.rotations)
+    clip_s = time.perf_counter() - t0
+    J = sk.n_joints
+    Rl, pos, Rw = np.empty((J, 3, 3)), np.empty((J, 3)), np.empty((J, 3, 3))
+    q0 = np.ascontiguousarray(motion.rotations[0])
+    parents, offsets = sk.parents.astype(np.int64), np.ascontiguousarray(sk.offsets)
+
+    def hot() -> None:
+        quats_to_mats(q0, Rl)
+        fk_into(parents, offsets, motion.root_pos[0], Rl, pos, Rw)
+
+    hot_us = per_call_us(hot)
+    ref = fk(sk, motion.root_pos[0], motion.rotations[0])[0]
+    assert np.allclose(pos, ref, atol=1e-9), "numba FK disagrees with the reference"
+    return {"fk_one_frame_us": one, "fk_clip_frames_per_s": len(motion) / clip_s,
+            "fk_numba_one_frame_us": hot_us}
+
+
+def bench_probe(motion, pair) -> dict[str, float]:
+    from adapter.motion.roles import roles_for
+    from bench.probe.probe import Probe
+
+    roles = roles_for(motion.skeleton)
+    probe = Probe(pair.local, motion.skeleton, roles)
+    probe.measure_motion(motion.slice(0, 50))  # warm
+    t0 = time.perf_counter()
+    probe.measure_motion(motion)
+    dt = time.perf_counter() - t0
+    return {"probe_frames_per_s": len(motion) / dt}
+
+
+def bench_metrics(clip, pair) -> dict[str, float]:
+    """Cost of evaluate() (both probes + every metric) per frame, and of the whole adapt run."""
+    from adapter.motion.roles import roles_for
+    from bench.evaluation.evaluate import evaluate
+    from bench.pipeline import adapt_clip
+
+    roles = roles_for(clip.motion.skeleton)
+    t0 = time.perf_counter()
+    res = adapt_clip(pair, clip, roles=roles)
+    total = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    evaluate(clip.motion, res.avatar, pair, roles, labels=clip.labels)
+    ev = time.perf_counter() - t0
+    return {"evaluate_us_per_frame": ev / len(clip.motion) * 1e6,
+            "adapt_total_s": total, "adapt_clip_seconds": clip.motion.duration}
+
+
+def run(args: argparse.Namespace) -> int:
+    from adapter.mapping.space import SpaceMapping  # noqa: F401  (import cost outside the timings)
+    from bench.perf.adapter_latency import format_perf, run_perf
+    from bench.perf.mapping_timing import bench_mapping
+    from bench.pipeline import default_clip, load_pair_arg, place_clip
+
+    out: dict[str, Any] = {"machine": machine()}
+    print(f"machine: {out['machine']}")
+    office_clip, office = default_clip()
+    pair = load_pair_arg(args.pair) if args.pair != "office" else office
+
+    print("\n== adapter, generated office interaction clip ==")
+    inter = run_perf(office_clip.motion, office, verbose=False)
+    print(format_perf(inter))
+    out["interaction"] = inter
+    for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median"):
+        out[k] = inter[k]
+
+    walk = _walk_clip(args.walk)
+    if walk is not None:
+        walk = place_clip(walk, pair)
+        print(f"\n== adapter, CMU walk {walk.name} in {pair.name} ==")
+        w = run_perf(walk.motion, pair, verbose=False)
+        print(format_perf(w))
+        out["walk"] = w
+    else:
+        print("\n(no CMU walk clip found: set AVATAR_ADAPT_DATA or pass --walk)")
+
+    print("\n== forward kinematics ==")
+    fkres = bench_fk(office_clip.motion)
+    print(f"  one frame: numpy {fkres['fk_one_frame_us']:.1f} us, numba hot path "
+          f"{fkres['fk_numba_one_frame_us']:.1f} us; whole clip (numpy, vectorised) "
+          f"{fkres['fk_clip_frames_per_s']:.0f} frames/s "
+          f"({office_clip.motion.skeleton.n_joints} joints)")
+    out["fk"] = fkres
+
+    print("\n== environment mappings (TPS) ==")
+    mp = bench_mapping()
+    print("     N  fit F_P ms  fit F_O ms  F_P 1 pt us  F_O 5 pts us")
+    for r in mp.values():
+        print(f"  {int(r['n_control']):4d}  {r['fit_floor_ms']:10.3f}  {r['fit_object_ms']:10.3f}"
+              f"  {r['floor_1pt_us']:11.1f}  {r['object_5pt_us']:12.1f}")
+    out["mapping"] = mp
+
+    print("\n== MuJoCo probe and metrics ==")
+    pr = bench_probe(office_clip.motion, office)
+    met = bench_metrics(office_clip, office)
+    print(f"  probe {pr['probe_frames_per_s']:.0f} frames/s (one scene, one core)")
+    print(f"  evaluate (both probes + all metrics) {met['evaluate_us_per_frame']:.0f} us/frame")
+    print(f"  adapt total for the {met['adapt_clip_seconds']:.1f} s default clip: "
+          f"{met['adapt_total_s']:.2f} s")
+    out["probe"] = pr
+    out["metrics"] = met
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2))
+        print(f"\nwrote {args.json}")
+    return 0
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.commands.perf", description=HELP)
+    add_arguments(p)
+    return run(p.parse_args())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,94 @@
+"""``avatar-bench render``: MP4 (or PNG contact sheet) of the user and the avatar side by side."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "render the user in the local room beside the avatar in the remote room (MP4 / PNG)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--motion", required=True,
+                   help="user motion (.bvh, .amc with --asf) or 'default' (generated office clip)")
+    p.add_argument("--pair", help="scene pair folder or shipped pair name (default with "
+                   "--motion default: office)")
+    p.add_argument("--avatar", help="avatar motion .bvh (e.g. from `adapt` with the same --place);"
+                   " without it the adapter is run")
+    p.add_argument("--asf", help="ASF skeleton for an AMC motion")
+    p.add_argument("--method", default="tps", choices=["tps", "affine", "naive"],
+                   help="mapping when the adapter is run (default: tps)")
+    p.add_argument("--place", default="auto", choices=["auto", "always", "none"],
+                   help="move a real clip rigidly into the local room if it does not fit as "
+                   "captured, as `adapt` does (default: auto)")
+    p.add_argument("--show-cp", action="store_true", help="draw the control points (cp.* sites)")
+    p.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    p.add_argument("--width", type=int, default=640, help="width of each half (default 640)")
+    p.add_argument("--height", type=int, default=480, help="height (default 480)")
+    p.add_argument("--camera", default="room", choices=["room", "track"],
+                   help="room overview (default) or a camera following the root")
+    p.add_argument("--sheet", type=int, metavar="N", default=0,
+                   help="also write OUT with .png: a contact sheet of N frames")
+    p.add_argument("--out", default="out/render.mp4", help="output .mp4 (or .png for a sheet)")
+
+
+def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
+    """(avatar Motion, how it was obtained)."""
+    from adapter.motion.bvh import read_bvh
+    from bench.errors import BenchError
+
+    user = clip.motion
+    if args.avatar:
+        av = read_bvh(args.avatar)
+        if len(av) == len(user) + 1:  # written with its rest frame
+            av = av.drop_first()
+        if av.skeleton.n_joints != user.skeleton.n_joints:
+            raise BenchError(f"{args.avatar}: {av.skeleton.n_joints} joints, the user motion "
+                             f"has {user.skeleton.n_joints}")
+        if len(av) != len(user):
+            print(f"render: note: {args.avatar} has {len(av)} frames, the user {len(user)}; "
+                  "showing the common part", file=sys.stderr)
+        return av, args.avatar
+    from bench.pipeline import adapt_clip
+
+    res = adapt_clip(pair, clip, method=args.method, roles=roles)
+    return res.avatar, f"adapter ({args.method})"
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from adapter.motion.roles import roles_for
+    from bench.errors import BenchError
+    from bench.pipeline import default_clip, load_clip, load_pair_arg, place_clip
+    from bench.probe.render import ViewConfig, render_frames_png, render_video, select_gl
+
+    if args.fps <= 0 or args.width < 16 or args.height < 16:
+        raise BenchError("render: --fps must be > 0 and --width/--height at least 16 pixels")
+    select_gl()  # fail early, with the install hint, before any adaptation work
+    if args.motion == "default":
+        clip, pair = default_clip()
+        if args.pair:
+            pair = load_pair_arg(args.pair)
+    else:
+        if not args.pair:
+            raise BenchError("render: --pair is required unless --motion default")
+        clip, pair = load_clip(args.motion, asf=args.asf), load_pair_arg(args.pair)
+        clip = place_clip(clip, pair, args.place)
+    roles = roles_for(clip.motion.skeleton)
+    avatar, source = _avatar_motion(args, clip, pair, roles)
+    view = ViewConfig(width=args.width, height=args.height, camera=args.camera,
+                      show_cp=args.show_cp)
+    out = Path(args.out)
+    if out.suffix.lower() == ".png":
+        idx = render_frames_png(clip.motion, avatar, pair, roles, out, args.sheet or 6, view)
+        print(f"wrote {out}: frames {idx} (avatar: {source})")
+        return 0
+    n = render_video(clip.motion, avatar, pair, roles, out, fps=args.fps, view=view)
+    print(f"wrote {out}: {n} frames at {args.fps:g} fps, {2 * view.width}x{view.height} "
+          f"(avatar: {source}, GL: {select_gl()})")
+    if args.sheet:
+        png = out.with_suffix(".png")
+        idx = render_frames_png(clip.motion, avatar, pair, roles, png, args.sheet, view)
+        print(f"wrote {png}: frames {idx}")
+    return 0

@@ -1,0 +1,237 @@
+"""Evaluate an adaptation: probe the user in the local room and the avatar in the remote room,
+then compute the plausibility metrics (metrics/) for both, side by side.
+
+Contact pairing (Sec. 9 of the paper: the avatar should keep the user's interactions): a user
+contact of key joint k with local object X at frame t (from ``labels``, else geometric: the
+joint's geoms within 2 cm of X) is reproduced when the avatar's key joint k is within 2 cm of
+the remote object X at frame t. The user's own contact scores compare its geometric contacts
+with its labels (1.0 when labels and geometry agree; trivially 1.0 without labels).
+
+Summary keys of each block ("user": probed in the local room, "avatar": in the remote room):
+- penetration_furniture_max_m / _mean_m / _frac_1cm: deepest avatar geom inside any furniture
+  per frame (m); max, mean over all frames, share of frames deeper than 1 cm.
+- penetration_floor_max_m: max depth of the lowest body point below the floor (m);
+  penetrate_mm, float_mean_m: PhysDiff Penetrate (mm) and Float (m, 5 mm tolerance).
+- skate_mm (PhysDiff Skate, mm per 1/30 s), skate_ratio (share of 1/30 s windows where a foot
+  whose whole sole is < 5 cm high moves > 0.5 m/s); see metrics/skating.py.
+- contact_precision / contact_recall / contact_frames / contact_error_mean_m: see above; the
+  error is |distance| to the paired object surface (m) or to the F_O targets when given.
+- locomotion_collision_frames: frames deeper than 1 cm in furniture while the user neither
+  penetrates nor touches any.
+- accel_mean (m/s^2), jerk_mean / jerk_max (m/s^3) over all joints; step_length_mean_m and
+  steps from speed-based footfalls; avatar: step_length_ratio = avatar / user.
+- room_exit_frames / room_exit_max_m: joints more than 1 cm outside the room polygon.
+- with timing_ms: adapter_ms_median / _p99; with physics=True: root_force_median / _p95
+  (N/kg) and root_torque_median (N m/kg), see bench.probe.residual.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+import metrics as M
+from adapter.motion.skeleton import Motion, Skeleton
+from bench.errors import BenchError
+from bench.probe.probe import Probe, ProbeResult
+
+if TYPE_CHECKING:
+    from adapter.motion.roles import Roles
+
+KEY_NAMES = ("root", "lhand", "rhand", "lfoot", "rfoot")
+_PROBES: OrderedDict[tuple[str, str], Probe] = OrderedDict()
+_PROBE_CACHE_SIZE = 16
+
+
+@dataclass(frozen=True, eq=False)
+class EvalResult:
+    """``summary`` {"avatar": {...}, "user": {...}} of floats; ``per_frame`` 1-D arrays (F,)
+    for frames.csv; ``user_probe`` / ``avatar_probe`` the raw probe arrays."""
+
+    summary: dict[str, dict[str, float]]
+    per_frame: dict[str, np.ndarray]
+    user_probe: ProbeResult
+    avatar_probe: ProbeResult
+
+
+def _skeleton_key(skel: Skeleton) -> str:
+    h = hashlib.sha1(("|".join(skel.names)).encode())
+    h.update(np.ascontiguousarray(skel.offsets).tobytes())
+    h.update(np.ascontiguousarray(skel.parents).tobytes())
+    return h.hexdigest()
+
+
+def _scene_key(scene: Any) -> str:
+    """Hash of the scene's MJCF text (a Scene's ``xml``, a file's content, or the text itself),
+    so a file rewritten in place (sweep variants) never reuses a stale probe."""
+    xml = getattr(scene, "xml", None)
+    if isinstance(xml, str):
+        text = str(getattr(scene, "path", "")) + xml
+    elif isinstance(scene, (str, Path)) and not str(scene).lstrip().startswith("<") \
+            and Path(scene).is_file():
+        text = str(Path(scene).resolve()) + Path(scene).read_text()
+    else:
+        text = str(scene)
+    return hashlib.sha1(text.encode()).hexdigest()
+
+
+def probe_for(scene: Any, skeleton: Skeleton, roles: Roles) -> Probe:
+    """A Probe for (scene, skeleton), cached per process: compiling the model costs ~10 ms."""
+    key = (_scene_key(scene), _skeleton_key(skeleton))
+    p = _PROBES.get(key)
+    if p is None:
+        p = Probe(scene, skeleton, roles)
+        _PROBES[key] = p
+        while len(_PROBES) > _PROBE_CACHE_SIZE:
+            _PROBES.popitem(last=False)
+    else:
+        _PROBES.move_to_end(key)
+    return p
+
+
+def label_matrix(labels: Any, n_frames: int) -> np.ndarray:
+    """(F, 5) object names per key joint from a Labels object, a mapping or an (F, 5) array.
+
+    Accepts ``labels.contacts`` (F, 5), per-joint attributes/keys ``root``, ``lhand``, ...,
+    or an array-like of shape (F, 5). Raises BenchError when the frame count differs.
+    """
+    arr: Any = None
+    if hasattr(labels, "contacts"):
+        arr = labels.contacts
+    elif isinstance(labels, dict) and all(k in labels for k in KEY_NAMES):
+        arr = np.stack([np.asarray(labels[k], dtype=object) for k in KEY_NAMES], axis=1)
+    elif all(hasattr(labels, k) for k in KEY_NAMES):
+        arr = np.stack([np.asarray(getattr(labels, k), dtype=object) for k in KEY_NAMES], axis=1)
+    else:
+        arr = labels
+    out = np.asarray(arr, dtype=object)
+    if out.shape != (n_frames, 5):
+        raise BenchError(f"labels: expected {n_frames} frames x 5 key joints "
+                         f"({', '.join(KEY_NAMES)}), got shape {out.shape}")
+    return np.where(out == None, "", out).astype(str)  # noqa: E711 (elementwise)
+
+
+def _room(scene: Any) -> np.ndarray | None:
+    """The scene's room polygon (K, 2) if it has one (a loaded Scene), else None."""
+    room = getattr(scene, "room", None)
+    return None if room is None else np.asarray(room, dtype=float)
+
+
+def _names_of(idx: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    lut = np.array([*names, ""], dtype=object)
+    return lut[np.where(idx >= 0, idx, len(names))]
+
+
+def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
+          test: np.ndarray, err: float, ref_user_depth: np.ndarray,
+          user_contact: np.ndarray, room: np.ndarray | None) -> dict[str, float]:
+    feet = list(roles.foot)
+    foot_xy = res.joint_pos[:, feet, :2]
+    foot_h = res.key_height[:, 3:5]
+    # per foot: middle of the sole, and the height of its higher end (whole sole on the floor)
+    fp, fh = res.foot_points, res.foot_point_height  # (F, 4): lheel, ltoe, rheel, rtoe
+    sole_xy = 0.5 * (fp[:, 0::2, :2] + fp[:, 1::2, :2])
+    sole_h = np.maximum(fh[:, 0::2], fh[:, 1::2])
+    furn = M.furniture_penetration(res.furniture_depth)
+    sm = M.smoothness(res.joint_pos, motion.fps)
+    steps = M.step_lengths(foot_xy, foot_h, motion.fps, res.joint_pos[:, roles.root, :2])
+    cs = M.contact_scores(ref, test)
+    exit_ = M.room_exit(res.joint_pos[..., :2], room) if room is not None else \
+        {"frames": 0.0, "max_m": 0.0}
+    return {
+        "penetration_furniture_max_m": furn["max_m"],
+        "penetration_furniture_mean_m": furn["mean_m"],
+        "penetration_furniture_frac_1cm": furn["frac_deep"],
+        "penetration_floor_max_m": float(np.maximum(-res.lowest, 0.0).max(initial=0.0)),
+        "penetrate_mm": 1000.0 * M.ground_penetrate(res.lowest),
+        "float_mean_m": M.ground_float(res.lowest),
+        "skate_mm": M.skate_mm(sole_xy, sole_h, motion.fps),
+        "skate_ratio": M.skate_ratio(sole_xy, sole_h, motion.fps),
+        "contact_precision": cs["precision"],
+        "contact_recall": cs["recall"],
+        "contact_frames": cs["n_reference"],
+        "contact_error_mean_m": err,
+        "locomotion_collision_frames": float(M.locomotion_collision_frames(
+            res.furniture_depth, ref_user_depth, user_contact)),
+        "accel_mean": sm["accel_mean"],
+        "jerk_mean": sm["jerk_mean"],
+        "jerk_max": sm["jerk_max"],
+        "step_length_mean_m": float(steps.mean()) if steps.size else 0.0,
+        "steps": float(steps.size),
+        "room_exit_frames": exit_["frames"],
+        "room_exit_max_m": exit_["max_m"],
+    }
+
+
+def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any = None,
+             targets: np.ndarray | None = None, timing_ms: np.ndarray | None = None,
+             physics: bool = False) -> EvalResult:
+    """Probe ``user`` in ``pair.local`` and ``avatar`` in ``pair.remote``; metrics of both.
+
+    ``labels``: per-frame contact object per key joint (see :func:`label_matrix`);
+    ``targets`` (F, 5, 3): F_O targets of the key joints (NaN where none) for the avatar's
+    contact error (else its distance to the remote object surface); ``timing_ms`` (F,)
+    adapter time per frame, summarised into the avatar block; ``physics``: also the root
+    residual (bench.probe.residual, ~0.2 ms/frame per side) as root_force_* / root_torque_median.
+    """
+    if len(user) != len(avatar):
+        raise BenchError(f"evaluate: user has {len(user)} frames, avatar {len(avatar)}")
+    if user.skeleton.n_joints != avatar.skeleton.n_joints:
+        raise BenchError("evaluate: user and avatar skeletons differ in joint count")
+    F = len(user)
+    ur = probe_for(pair.local, user.skeleton, roles).measure_motion(user)
+    ar = probe_for(pair.remote, avatar.skeleton, roles).measure_motion(avatar)
+    lnames, rnames = ur.object_names, ar.object_names
+    to_remote = np.array([rnames.index(n) if n in rnames else -1 for n in lnames] + [-1])
+
+    user_geo = M.contacts_from_distance(ur.key_dist)
+    if labels is not None:
+        user_ref = M.contacts_from_labels(label_matrix(labels, F), lnames)
+    else:
+        user_ref = user_geo
+    avatar_ref = to_remote[np.where(user_ref >= 0, user_ref, len(lnames))]
+    avatar_geo = M.contacts_from_distance(ar.key_dist)
+
+    user_err = M.contact_error(user_ref, dist=ur.key_dist)
+    key = roles.key_joints()
+    if targets is not None:
+        targets = np.asarray(targets, dtype=float)
+        if targets.shape != (F, 5, 3):
+            raise BenchError(f"evaluate: targets must be ({F}, 5, 3), got {targets.shape}")
+        avatar_err = M.contact_error(avatar_ref, pos=ar.joint_pos[:, key], targets=targets)
+    else:
+        avatar_err = M.contact_error(avatar_ref, dist=ar.key_dist)
+
+    user_contact = (user_ref >= 0).any(axis=1)
+    s_user = _side(ur, user, roles, user_ref, user_geo, user_err, np.zeros(F), user_contact,
+                   _room(pair.local))
+    s_av = _side(ar, avatar, roles, avatar_ref, avatar_geo, avatar_err, ur.furniture_depth,
+                 user_contact, _room(pair.remote))
+    s_av["step_length_ratio"] = (s_av["step_length_mean_m"] / s_user["step_length_mean_m"]
+                                 if s_user["step_length_mean_m"] > 0 else 0.0)
+    if physics:
+        from bench.probe.residual import root_residual
+
+        s_user.update(root_residual(probe_for(pair.local, user.skeleton, roles), user).summary())
+        s_av.update(root_residual(probe_for(pair.remote, avatar.skeleton, roles),
+                                  avatar).summary())
+    if timing_ms is not None:
+        t = M.timing_summary(timing_ms)
+        s_av["adapter_ms_median"], s_av["adapter_ms_p99"] = t["median_ms"], t["p99_ms"]
+
+    per_frame: dict[str, np.ndarray] = {
+        "user_pen_furniture_m": ur.furniture_depth, "avatar_pen_furniture_m": ar.furniture_depth,
+        "user_lowest_m": ur.lowest, "avatar_lowest_m": ar.lowest,
+    }
+    for k, name in enumerate(KEY_NAMES):
+        per_frame[f"user_contact_{name}"] = _names_of(user_ref[:, k], lnames)
+        per_frame[f"avatar_contact_{name}"] = _names_of(avatar_geo[:, k], rnames)
+        near = ar.key_dist[:, k].min(axis=1) if len(rnames) else np.full(F, ar.distmax)
+        per_frame[f"avatar_dist_{name}_m"] = near
+    return EvalResult({"avatar": s_av, "user": s_user}, per_frame, ur, ar)

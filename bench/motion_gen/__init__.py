@@ -1,0 +1,1 @@
+"""The motion generator: scripted user motion with exact labels (the embedded default clip)."""

@@ -1,0 +1,1 @@
+"""Performance measurements behind ``avatar-bench perf``: adapter latency per stage, mapping timing."""

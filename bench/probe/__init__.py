@@ -1,0 +1,1 @@
+"""MuJoCo side of the bench: avatar model, kinematic probe, root residual, offscreen render."""

@@ -1,0 +1,344 @@
+"""Kinematic MuJoCo probe: penetration, clearance and contact distances of an avatar in a scene.
+
+Per frame: qpos from the pose, ``mj_kinematics`` + ``mj_collision``, and the contact list read as
+arrays (``data.contact.dist``, ``.geom``; no Python loop over contacts). Contacts give the
+penetration depth of every avatar geom into the floor and into each piece of furniture, and, via
+the key-joint geoms' collision margin, the signed distance of the pelvis, hands and feet to
+furniture that is closer than the margin. Key joints farther than the margin but possibly within
+``distmax`` (bounding-sphere test) get ``mj_geomDistance`` in a second pass; beyond that the
+distance is reported as ``distmax``. The lowest body point is computed analytically from the
+geom poses (capsule, sphere, box), so floor float is known even without a contact.
+
+Units: metres. Signs: depth >= 0 (0 = not penetrating); distances and heights are signed
+(negative = inside / below the floor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import mujoco
+import numpy as np
+
+from adapter.motion.skeleton import Motion, Skeleton
+from bench.errors import BenchError
+from bench.probe.avatar_model import AvatarModel, BodyShape, build_avatar_model
+
+if TYPE_CHECKING:
+    from adapter.motion.roles import Roles
+
+
+@dataclass(frozen=True)
+class ProbeConfig:
+    """Probe settings (bench choices, not from the paper)."""
+
+    distmax: float = 0.5  # m: key-joint distances are exact below this, capped at it above
+    chunk: int = 2048  # frames per buffer block (bounds memory on long clips)
+    max_contacts_per_frame: int = 256
+
+
+class ProbeFrame(NamedTuple):
+    """One frame's measurements (see ProbeResult for the meaning of each field)."""
+
+    lowest: float
+    depth: np.ndarray  # (G, 1 + n_objects)
+    key_dist: np.ndarray  # (5, n_objects)
+    key_height: np.ndarray  # (5,)
+    joint_pos: np.ndarray  # (J, 3)
+    foot_points: np.ndarray  # (4, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class ProbeResult:
+    """Arrays over F frames of one motion in one scene.
+
+    ``lowest`` (F,) height of the lowest avatar point above the floor (m, negative below);
+    ``depth`` (F, G, 1 + n_objects) penetration depth of each avatar geom into the floor
+    (column 0) and into object k (column 1 + k), m >= 0; ``key_dist`` (F, 5, n_objects) signed
+    distance from the key-joint geoms (root = pelvis, lhand, rhand, lfoot, rfoot) to each object,
+    capped at ``distmax``; ``key_height`` (F, 5) lowest point of each key joint's geoms above the
+    floor; ``joint_pos`` (F, J, 3) world joint positions; ``foot_points`` (F, 4, 3) world
+    positions of the sole's heel and toe ends (lheel, ltoe, rheel, rtoe), the points the skating
+    metrics follow; ``floor_z`` floor height (m).
+    """
+
+    object_names: tuple[str, ...]
+    lowest: np.ndarray
+    depth: np.ndarray
+    key_dist: np.ndarray
+    key_height: np.ndarray
+    joint_pos: np.ndarray
+    foot_points: np.ndarray
+    geom_joint: np.ndarray
+    distmax: float
+    floor_z: float
+
+    @property
+    def n_frames(self) -> int:
+        return self.lowest.shape[0]
+
+    @cached_property
+    def floor_depth(self) -> np.ndarray:
+        """(F,) deepest avatar geom below the floor plane (m), from contacts."""
+        return self.depth[:, :, 0].max(axis=1)
+
+    @cached_property
+    def object_depth(self) -> np.ndarray:
+        """(F, n_objects) deepest avatar geom inside each object (m)."""
+        return self.depth[:, :, 1:].max(axis=1)
+
+    @cached_property
+    def furniture_depth(self) -> np.ndarray:
+        """(F,) deepest penetration into any furniture (m); 0 when there is none."""
+        od = self.object_depth
+        return od.max(axis=1) if od.shape[1] else np.zeros(self.n_frames)
+
+    def frame(self, t: int) -> ProbeFrame:
+        return ProbeFrame(float(self.lowest[t]), self.depth[t], self.key_dist[t],
+                          self.key_height[t], self.joint_pos[t], self.foot_points[t])
+
+    @property
+    def foot_point_height(self) -> np.ndarray:
+        """(F, 4) height of the heel and toe sole points above the floor (m)."""
+        return self.foot_points[..., 2] - self.floor_z
+
+
+class Probe:
+    """MuJoCo avatar + scene, measured frame by frame (kinematic playback, no dynamics)."""
+
+    def __init__(self, scene: Any, skeleton: Skeleton, roles: Roles,
+                 config: ProbeConfig | None = None, shape: BodyShape | None = None) -> None:
+        self.config = config or ProbeConfig()
+        self.avatar: AvatarModel = build_avatar_model(scene, skeleton, roles, shape)
+        self.skeleton = skeleton
+        a = self.avatar
+        m = self.model = a.model
+        self.data = mujoco.MjData(m)
+        self.n_objects = len(a.object_names)
+        self._g0 = int(a.geom_ids[0])
+        self._G = len(a.geom_ids)
+        if not np.array_equal(a.geom_ids, np.arange(self._g0, self._g0 + self._G)):
+            raise BenchError("avatar geoms are not one contiguous block of geom ids")
+        b0 = int(a.body_ids[0])
+        J = skeleton.n_joints
+        self._bodies: slice | np.ndarray = (
+            slice(b0, b0 + J) if np.array_equal(a.body_ids, np.arange(b0, b0 + J)) else a.body_ids)
+        self._qs = slice(a.qpos_adr, a.qpos_adr + 3 + 4 * J)
+        # per avatar geom: lowest point = z - sum_k |R[2,k]| ext_k - radius
+        types = m.geom_type[a.geom_ids]
+        size = m.geom_size[a.geom_ids]
+        self._ext = np.zeros((self._G, 3))
+        self._rad = np.zeros(self._G)
+        box = types == mujoco.mjtGeom.mjGEOM_BOX
+        cap = types == mujoco.mjtGeom.mjGEOM_CAPSULE
+        sph = types == mujoco.mjtGeom.mjGEOM_SPHERE
+        self._ext[box] = size[box]
+        self._ext[cap, 2] = size[cap, 1]
+        self._rad[cap | sph] = size[cap | sph, 0]
+        # heel end of each main foot box, toe end of each toe box (geom frame: x forward)
+        fg = a.foot_geoms  # (2, 2): (main, toe) per foot
+        self._foot_idx = np.array([fg[0, 0], fg[0, 1], fg[1, 0], fg[1, 1]])
+        fs = size[self._foot_idx]
+        self._foot_local = np.stack([-fs[:, 0], np.zeros(4), -fs[:, 2]], axis=1)
+        self._foot_local[1::2, 0] *= -1
+        # contact pair -> (avatar geom local index, column) lookup over all geom ids
+        self._local = np.full(m.ngeom, -1)
+        self._local[a.geom_ids] = np.arange(self._G)
+        # key geoms and furniture geoms for the mj_geomDistance pass
+        self._key_local = np.nonzero(a.geom_key >= 0)[0]
+        self._key_of_local = a.geom_key
+        self._furn = np.nonzero(a.geom_column >= 1)[0]
+        mujoco.mj_kinematics(m, self.data)
+        self._furn_pos = self.data.geom_xpos[self._furn].copy()
+        self._rbound = m.geom_rbound.copy()
+        self._margin = float(m.geom_margin[a.geom_ids[self._key_local]].min()) \
+            if len(self._key_local) else 0.0
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        return self.avatar.object_names
+
+    def measure(self, root_pos: np.ndarray, rotations: np.ndarray) -> ProbeFrame:
+        """Measure one pose: root position (3,) m and local wxyz rotations (J, 4)."""
+        q = self.avatar.qpos_of(root_pos, rotations)[None]
+        return self._run(q).frame(0)
+
+    def measure_motion(self, motion: Motion) -> ProbeResult:
+        """Measure every frame of ``motion`` (its skeleton must be the probe's)."""
+        if motion.skeleton.n_joints != self.skeleton.n_joints:
+            raise BenchError(f"motion {motion.source}: {motion.skeleton.n_joints} joints, probe "
+                             f"avatar has {self.skeleton.n_joints}")
+        return self._run(self.avatar.qpos_of(motion.root_pos, motion.rotations))
+
+    def _run(self, Q: np.ndarray) -> ProbeResult:
+        F, J, G, n_obj = Q.shape[0], self.skeleton.n_joints, self._G, self.n_objects
+        cfg = self.config
+        lowest = np.empty(F)
+        depth = np.zeros((F, G, 1 + n_obj))
+        key_dist = np.full((F, 5, n_obj), cfg.distmax)
+        key_height = np.empty((F, 5))
+        joint_pos = np.empty((F, J, 3))
+        C = min(cfg.chunk, F)
+        gx = np.empty((C, G, 3))
+        gm = np.empty((C, G, 9))  # geom rotation matrices, row-major
+        foot_points = np.empty((F, 4, 3))
+        cap = C * cfg.max_contacts_per_frame
+        cf = np.empty(cap, dtype=int)
+        cg = np.empty((cap, 2), dtype=int)
+        cd = np.empty(cap)
+        for s in range(0, F, C):
+            e = min(s + C, F)
+            n_c = self._play(Q[s:e], gx, gm, joint_pos[s:e], cf, cg, cd)
+            n = e - s
+            low = gx[:n, :, 2] - np.einsum("fgk,gk->fg", np.abs(gm[:n, :, 6:9]), self._ext)
+            low -= self._rad
+            fg = self._foot_idx
+            R = gm[:n, fg].reshape(n, 4, 3, 3)
+            foot_points[s:e] = gx[:n, fg] + np.einsum("fpab,pb->fpa", R, self._foot_local)
+            low -= self.avatar.floor_z
+            lowest[s:e] = low.min(axis=1)
+            for k in range(5):
+                sel = self._key_of_local == k
+                key_height[s:e, k] = low[:, sel].min(axis=1) if sel.any() else np.nan
+            self._contacts(s, cf[:n_c], cg[:n_c], cd[:n_c], depth, key_dist)
+            if n_obj and len(self._key_local):
+                self._distance_pass(s, Q[s:e], gx[:n], key_dist)
+        return ProbeResult(self.object_names, lowest, depth, key_dist, key_height, joint_pos,
+                           foot_points, self.avatar.geom_joint, cfg.distmax,
+                           self.avatar.floor_z)
+
+    def _play(self, Q: np.ndarray, gx: np.ndarray, gm: np.ndarray, jp: np.ndarray,
+              cf: np.ndarray, cg: np.ndarray, cd: np.ndarray) -> int:
+        """Hot loop: kinematics + collision per frame, copying into preallocated buffers."""
+        m, d = self.model, self.data
+        qpos, qs = d.qpos, self._qs
+        g0, g1, bodies = self._g0, self._g0 + self._G, self._bodies
+        xpos, xmat, bxpos = d.geom_xpos, d.geom_xmat, d.xpos
+        kin, col = mujoco.mj_kinematics, mujoco.mj_collision
+        cap = len(cd)
+        pos = 0
+        for t in range(Q.shape[0]):
+            qpos[qs] = Q[t]
+            kin(m, d)
+            col(m, d)
+            n = d.ncon
+            if n:
+                if pos + n > cap:
+                    raise BenchError(f"frame {t}: more than {cap} contacts in one chunk; raise "
+                                     "ProbeConfig.max_contacts_per_frame")
+                con = d.contact
+                cd[pos:pos + n] = con.dist
+                cg[pos:pos + n] = con.geom
+                cf[pos:pos + n] = t
+                pos += n
+            gx[t] = xpos[g0:g1]
+            gm[t] = xmat[g0:g1]
+            jp[t] = bxpos[bodies]
+        return pos
+
+    def _contacts(self, s: int, cf: np.ndarray, cg: np.ndarray, cd: np.ndarray,
+                  depth: np.ndarray, key_dist: np.ndarray) -> None:
+        """Scatter contact distances into per-geom depths and per-key-joint distances."""
+        if not len(cd):
+            return
+        col = self.avatar.geom_column
+        l0, l1 = self._local[cg[:, 0]], self._local[cg[:, 1]]
+        a = np.where(l0 >= 0, l0, l1)
+        other = np.where(l0 >= 0, cg[:, 1], cg[:, 0])
+        c = col[other]
+        ok = (a >= 0) & (c >= 0)
+        f, a, c, dist = cf[ok] + s, a[ok], c[ok], cd[ok]
+        np.maximum.at(depth, (f, a, c), np.maximum(-dist, 0.0))
+        k = self._key_of_local[a]
+        kk = (k >= 0) & (c >= 1)
+        np.minimum.at(key_dist, (f[kk], k[kk], c[kk] - 1), dist[kk])
+
+    def _distance_pass(self, s: int, Q: np.ndarray, gx: np.ndarray, key_dist: np.ndarray) -> None:
+        """mj_geomDistance for key/furniture geom pairs beyond the margin but maybe < distmax."""
+        m, d = self.model, self.data
+        kl, furn = self._key_local, self._furn
+        dm = self.config.distmax
+        centers = gx[:, kl]  # (n, Kg, 3)
+        gap = np.linalg.norm(centers[:, :, None] - self._furn_pos[None, None], axis=-1)
+        gap -= self._rbound[self.avatar.geom_ids[kl]][None, :, None]
+        gap -= self._rbound[furn][None, None]
+        keys = self._key_of_local[kl]
+        cols = self.avatar.geom_column[furn] - 1
+        covered = key_dist[s:s + len(Q)][:, keys][:, :, cols] < self._margin
+        cand = (gap < dm) & ~covered
+        frames = np.nonzero(cand.any(axis=(1, 2)))[0]
+        g_ids = self.avatar.geom_ids.tolist()
+        keys, cols, kl, furn = keys.tolist(), cols.tolist(), kl.tolist(), furn.tolist()
+        gdist, kin = mujoco.mj_geomDistance, mujoco.mj_kinematics
+        qpos, qs = d.qpos, self._qs
+        for t in frames:
+            qpos[qs] = Q[t]
+            kin(m, d)
+            ii, jj = np.nonzero(cand[t])
+            order = np.argsort(gap[t, ii, jj])  # nearest first: later pairs often skip
+            rows = key_dist[s + t]
+            for i, j, lb in zip(ii[order].tolist(), jj[order].tolist(),
+                                gap[t, ii, jj][order].tolist(), strict=True):
+                k, c = keys[i], cols[j]
+                if lb >= rows[k, c]:  # this pair cannot beat the best distance found so far
+                    continue
+                dist = gdist(m, d, g_ids[kl[i]], furn[j], dm, None)
+                if dist < rows[k, c]:
+                    rows[k, c] = dist
+
+
+def probe_motion(scene: Any, motion: Motion, roles: Roles,
+                 config: ProbeConfig | None = None) -> ProbeResult:
+    """One-shot: build a Probe for ``scene`` and measure ``motion`` in it."""
+    return Probe(scene, motion.skeleton, roles, config).measure_motion(motion)
+
+
+def _throughput(argv: list[str] | None = None) -> int:
+    """``python -m bench.probe.probe [CLIP.bvh] [PAIR]``: probe frames/s and metric cost per frame."""
+    import argparse
+    import time
+
+    from adapter.motion.roles import roles_for
+    from bench.evaluation.evaluate import evaluate
+    from bench.pipeline import default_clip, load_clip, load_pair_arg
+
+    ap = argparse.ArgumentParser(prog="python -m bench.probe.probe", description=_throughput.__doc__)
+    ap.add_argument("motion", nargs="?", default="default")
+    ap.add_argument("pair", nargs="?", default="office")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    if args.motion == "default":
+        clip, pair = default_clip()
+    else:
+        clip, pair = load_clip(args.motion), load_pair_arg(args.pair)
+    m = clip.motion
+    roles = roles_for(m.skeleton)
+    for side, sc in (("local", pair.local), ("remote", pair.remote)):
+        t0 = time.perf_counter()
+        probe = Probe(sc, m.skeleton, roles)
+        build = time.perf_counter() - t0
+        best = min(_timed(probe.measure_motion, m) for _ in range(args.repeat))
+        print(f"{side}: {len(m) / best:,.0f} frames/s ({len(m)} frames, "
+              f"{probe.model.ngeom} geoms, model build {build * 1e3:.0f} ms)")
+    evaluate(m, m, pair, roles, labels=clip.labels)  # warm the probe cache
+    t_eval = min(_timed(evaluate, m, m, pair, roles, labels=clip.labels)
+                 for _ in range(args.repeat))
+    t_probe = sum(min(_timed(Probe(sc, m.skeleton, roles).measure_motion, m)
+                      for _ in range(args.repeat)) for sc in (pair.local, pair.remote))
+    print(f"evaluate: {t_eval / len(m) * 1e6:.1f} us/frame total, of which metrics "
+          f"{(t_eval - t_probe) / len(m) * 1e6:.1f} us/frame (probes excluded)")
+    return 0
+
+
+def _timed(fn: Any, *a: Any, **kw: Any) -> float:
+    import time
+
+    t0 = time.perf_counter()
+    fn(*a, **kw)
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_throughput())

@@ -1,0 +1,262 @@
+"""Offscreen MuJoCo rendering: the user in the local room beside the avatar in the remote room.
+
+Headless OpenGL: ``MUJOCO_GL`` if set (egl or osmesa), else EGL, else OSMesa, each tried once
+in a subprocess (a failed GL backend can leave a process unable to load another). Needs the
+system packages libegl1 + libgl1-mesa-dri (EGL, also software via Mesa) or libosmesa6.
+Frames are sampled from the motion at the output rate (default 30 fps) and written as MP4
+(H.264 through imageio-ffmpeg) or as a PNG contact sheet.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from adapter.motion.skeleton import Motion
+from bench.errors import BenchError
+from bench.probe.avatar_model import AvatarModel, build_avatar_model
+
+if TYPE_CHECKING:
+    from adapter.motion.roles import Roles
+
+USER_RGBA = (0.90, 0.55, 0.25, 1.0)
+AVATAR_RGBA = (0.30, 0.50, 0.90, 1.0)
+_GL_CHOICES = ("egl", "osmesa")
+_GL_TEST = """
+import mujoco
+from mujoco.{b} import GLContext
+ctx = GLContext(16, 16); ctx.make_current()
+m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=".1"/></worldbody></mujoco>')
+mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100)
+"""
+
+
+@functools.lru_cache(maxsize=1)
+def select_gl() -> str:
+    """The headless GL backend to use: ``MUJOCO_GL`` if egl/osmesa, else the first that works."""
+    env = os.environ.get("MUJOCO_GL", "").lower().strip()
+    if env in _GL_CHOICES:
+        return env
+    errors = []
+    for b in _GL_CHOICES:
+        e = dict(os.environ, MUJOCO_GL=b, PYOPENGL_PLATFORM=b)
+        try:
+            r = subprocess.run([sys.executable, "-c", _GL_TEST.format(b=b)], env=e,
+                               capture_output=True, text=True, timeout=120)
+        except subprocess.TimeoutExpired:
+            errors.append(f"{b}: timed out")
+            continue
+        if r.returncode == 0:
+            return b
+        last = (r.stderr.strip().splitlines() or ["failed"])[-1]
+        errors.append(f"{b}: {last[:120]}")
+    raise BenchError("no headless OpenGL for rendering (" + "; ".join(errors) + "); install "
+                     "libegl1 libgl1-mesa-dri (EGL) or libosmesa6 (OSMesa), or set MUJOCO_GL")
+
+
+def _gl_context(width: int, height: int) -> Any:
+    backend = select_gl()
+    os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    else:
+        from mujoco.osmesa import GLContext
+    ctx = GLContext(width, height)
+    ctx.make_current()
+    return ctx
+
+
+@dataclass(frozen=True)
+class ViewConfig:
+    """Camera and picture settings (bench choices)."""
+
+    width: int = 640
+    height: int = 480
+    camera: str = "room"  # "room": fixed overview of the floor; "track": follows the root
+    azimuth: float | None = None  # deg; None: the room's long side across the picture
+    elevation: float = -30.0  # deg
+    track_distance: float = 3.5  # m
+    show_cp: bool = False
+    cp_size: float = 0.035  # m, control-point sphere radius when shown
+    shadows: bool = False
+
+
+class SceneView:
+    """One scene + avatar model with its own GL context, camera and offscreen buffer."""
+
+    def __init__(self, avatar: AvatarModel, view: ViewConfig, title: str = "") -> None:
+        import mujoco
+
+        self.mj = mujoco
+        self.avatar, self.view, self.title = avatar, view, title
+        m = self.model = avatar.model
+        m.vis.global_.offwidth = max(m.vis.global_.offwidth, view.width)
+        m.vis.global_.offheight = max(m.vis.global_.offheight, view.height)
+        m.vis.headlight.ambient[:] = np.maximum(m.vis.headlight.ambient, 0.35)
+        m.vis.headlight.diffuse[:] = np.maximum(m.vis.headlight.diffuse, 0.5)
+        self.data = mujoco.MjData(m)
+        self._ctx = _gl_context(view.width, view.height)
+        self.scene = mujoco.MjvScene(m, maxgeom=4000)
+        # software GL (llvmpipe) is the common headless case: shadows/reflections cost ~5x
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = view.shadows
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
+        self.opt = mujoco.MjvOption()
+        self.opt.sitegroup[:] = 0
+        if view.show_cp:
+            self.opt.sitegroup[4] = 1
+            for s in range(m.nsite):
+                name = m.site(s).name
+                if name.startswith("cp."):
+                    m.site_size[s, 0] = view.cp_size
+                else:
+                    m.site_rgba[s, 3] = 0.0
+        self.cam = mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        fg = avatar.floor_geom
+        center = m.geom_pos[fg].copy() if m.geom_bodyid[fg] == 0 else np.zeros(3)
+        half = m.geom_size[fg, :2].copy()
+        if not np.all(half > 0):  # infinite plane: frame a 6 x 6 m area
+            half = np.array([3.0, 3.0])
+        long_x = half[0] >= half[1]
+        self.cam.azimuth = view.azimuth if view.azimuth is not None else (
+            90.0 + 20.0 if long_x else 20.0)
+        self.cam.elevation = view.elevation
+        # fit the long side into the horizontal field of view (fovy 45 deg by default)
+        half_fov_x = np.arctan(np.tan(np.radians(m.vis.global_.fovy) / 2) * view.width
+                               / view.height)
+        self._room_lookat = np.array([center[0], center[1], 0.5])
+        self._room_distance = float(1.05 * max(half) / np.tan(half_fov_x) + 0.8 * min(half))
+        self._rgb = np.empty((view.height, view.width, 3), dtype=np.uint8)
+        self._rect = mujoco.MjrRect(0, 0, view.width, view.height)
+
+    def render(self, qpos_block: np.ndarray, root_xy: np.ndarray | None = None,
+               label: str = "") -> np.ndarray:
+        """RGB image (H, W, 3) uint8 of the pose ``qpos_block`` (see AvatarModel.qpos_of)."""
+        mj, m, d = self.mj, self.model, self.data
+        a = self.avatar
+        d.qpos[a.qpos_adr:a.qpos_adr + len(qpos_block)] = qpos_block
+        mj.mj_kinematics(m, d)
+        if self.view.camera == "track" and root_xy is not None:
+            self.cam.lookat[:] = [root_xy[0], root_xy[1], 0.9]
+            self.cam.distance = self.view.track_distance
+        else:
+            self.cam.lookat[:] = self._room_lookat
+            self.cam.distance = self._room_distance
+        self._ctx.make_current()
+        mj.mjv_updateScene(m, d, self.opt, None, self.cam, mj.mjtCatBit.mjCAT_ALL, self.scene)
+        mj.mjr_render(self._rect, self.scene, self.con)
+        text = " ".join(t for t in (self.title, label) if t)
+        if text:
+            mj.mjr_overlay(mj.mjtFont.mjFONT_NORMAL, mj.mjtGridPos.mjGRID_TOPLEFT, self._rect,
+                           text, "", self.con)
+        mj.mjr_readPixels(self._rgb, None, self._rect, self.con)
+        return np.flipud(self._rgb).copy()
+
+    def close(self) -> None:
+        self.con.free()
+        self._ctx.free()
+
+
+def _even(n: int) -> int:
+    return n + (n % 2)
+
+
+class SideBySide:
+    """Local room + user (left) and remote room + avatar (right), rendered frame by frame."""
+
+    def __init__(self, user: Motion, avatar: Motion, pair: Any, roles: Roles,
+                 view: ViewConfig | None = None) -> None:
+        view = view or ViewConfig()
+        view = replace(view, width=_even(view.width), height=_even(view.height))
+        if user.skeleton.n_joints != avatar.skeleton.n_joints:
+            raise BenchError("render: user and avatar skeletons differ in joint count")
+        self.user, self.avatar = user, avatar
+        self.n = min(len(user), len(avatar))
+        ua = build_avatar_model(pair.local, user.skeleton, roles, rgba=USER_RGBA)
+        aa = build_avatar_model(pair.remote, avatar.skeleton, roles, rgba=AVATAR_RGBA)
+        self.left = SceneView(ua, view, "local: user")
+        self.right = SceneView(aa, view, "remote: avatar")
+        self._qu = ua.qpos_of(user.root_pos[:self.n], user.rotations[:self.n])
+        self._qa = aa.qpos_of(avatar.root_pos[:self.n], avatar.rotations[:self.n])
+
+    def frame(self, i: int) -> np.ndarray:
+        """(H, 2W, 3) picture of motion frame ``i``."""
+        t = f"t={i / self.user.fps:.2f}s"
+        lf = self.left.render(self._qu[i], self.user.root_pos[i, :2], t)
+        rf = self.right.render(self._qa[i], self.avatar.root_pos[i, :2], t)
+        return np.concatenate([lf, rf], axis=1)
+
+    def close(self) -> None:
+        self.left.close()
+        self.right.close()
+
+
+def sample_frames(n_frames: int, src_fps: float, out_fps: float) -> np.ndarray:
+    """Motion frame indices shown at ``out_fps`` (nearest earlier frame, no interpolation)."""
+    duration = (n_frames - 1) / src_fps
+    k = np.arange(int(np.floor(duration * out_fps + 1e-9)) + 1)
+    return np.minimum(np.round(k * src_fps / out_fps).astype(int), n_frames - 1)
+
+
+def render_video(user: Motion, avatar: Motion, pair: Any, roles: Roles, out: str | Path,
+                 fps: float = 30.0, view: ViewConfig | None = None, progress: bool = True
+                 ) -> int:
+    """Write an MP4 of user | avatar side by side at ``fps``; returns the number of frames."""
+    import imageio.v2 as imageio
+    from tqdm import tqdm
+
+    sbs = SideBySide(user, avatar, pair, roles, view)
+    idx = sample_frames(sbs.n, user.fps, fps)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
+    try:
+        with imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=1,
+                                pixelformat="yuv420p", quality=7) as w:
+            for i in tqdm(idx, desc="render", unit="frame", disable=not progress):
+                w.append_data(sbs.frame(int(i)))
+        os.replace(tmp, out)
+    finally:
+        sbs.close()
+        tmp.unlink(missing_ok=True)
+    return len(idx)
+
+
+def render_frames_png(user: Motion, avatar: Motion, pair: Any, roles: Roles, out: str | Path,
+                      frames: Sequence[int] | int = 6, view: ViewConfig | None = None,
+                      columns: int = 2) -> list[int]:
+    """Contact sheet PNG: ``frames`` (indices, or a count spread over the clip) of user | avatar
+    pictures in a grid of ``columns`` pairs per row. Returns the frame indices drawn."""
+    import imageio.v2 as imageio
+
+    sbs = SideBySide(user, avatar, pair, roles, view)
+    try:
+        if isinstance(frames, int):
+            frames = np.linspace(0, sbs.n - 1, max(1, frames)).round().astype(int).tolist()
+        idx = [int(i) for i in frames]
+        bad = [i for i in idx if not 0 <= i < sbs.n]
+        if bad:
+            raise BenchError(f"render: frame {bad[0]} outside 0..{sbs.n - 1}")
+        pics = [sbs.frame(i) for i in idx]
+    finally:
+        sbs.close()
+    h, w, _ = pics[0].shape
+    rows = (len(pics) + columns - 1) // columns
+    sheet = np.full((rows * h, columns * w, 3), 255, dtype=np.uint8)
+    for k, p in enumerate(pics):
+        r, c = divmod(k, columns)
+        sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = p
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.imwrite(out, sheet)
+    return idx

@@ -1,0 +1,109 @@
+"""Root residual (beyond the paper): the external force and torque on the root that the motion
+needs beyond what gravity and the contacts can provide, per kg of avatar mass.
+
+Inverse dynamics without contacts (``mj_inverse``) gives the wrench W the unactuated root would
+need. Contacts may supply part of it: every avatar-scene contact closer than ``contact_tol``
+(1 cm) can push along its normal inside a friction pyramid (mu = 0.8). The residual is
+min over f >= 0 of |W - A f| (non-negative least squares; A maps edge forces to the wrench at
+the root; torque rows in N m, lever 1 m). It is ~0 for a ballistic flight phase or a stance
+whose centre of mass is supported, g = 9.81 N/kg for a body hovering in the air, and grows when
+the avatar leans on nothing. Rigid-contact idealisation, no contact softness: a relative
+plausibility measure (avatar vs user), like the residual forces of physics-based mocap work.
+
+Velocities and accelerations: central finite differences of qpos on the configuration manifold
+(``mj_differentiatePos``). Units: N/kg (= m/s^2) and N m/kg.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from adapter.motion.skeleton import Motion
+from bench.probe.probe import Probe
+
+
+@dataclass(frozen=True, eq=False)
+class RootResidual:
+    """``force`` (F,) |root residual force| / mass (N/kg), ``torque`` (F,) |torque| / mass
+    (N m/kg) at each frame (first and last frame: 0, no central difference); ``mass`` kg."""
+
+    force: np.ndarray
+    torque: np.ndarray
+    mass: float
+
+    def summary(self) -> dict[str, float]:
+        inner = slice(1, -1) if len(self.force) > 2 else slice(0, 0)
+        f, t = self.force[inner], self.torque[inner]
+        if f.size == 0:
+            return {"root_force_median": 0.0, "root_force_p95": 0.0, "root_torque_median": 0.0}
+        return {"root_force_median": float(np.median(f)),
+                "root_force_p95": float(np.percentile(f, 95)),
+                "root_torque_median": float(np.median(t))}
+
+
+def _contact_columns(m, d, avatar_local: np.ndarray, root: np.ndarray, tol: float,
+                     mu: float) -> np.ndarray:
+    """(6, 4 n) wrench at the root (world) of unit edge forces of the friction pyramids."""
+    n = d.ncon
+    if n == 0:
+        return np.zeros((6, 0))
+    c = d.contact
+    geom, dist = c.geom[:n], c.dist[:n]
+    a0 = avatar_local[geom[:, 0]] >= 0
+    a1 = avatar_local[geom[:, 1]] >= 0
+    keep = (a0 ^ a1) & (dist < tol)
+    if not keep.any():
+        return np.zeros((6, 0))
+    frame = c.frame[:n][keep].reshape(-1, 3, 3)
+    sign = np.where(a1[keep], 1.0, -1.0)[:, None]  # normal points from geom1 to geom2
+    nrm, t1, t2 = sign * frame[:, 0], frame[:, 1], frame[:, 2]
+    edges = np.concatenate([nrm + mu * t1, nrm - mu * t1, nrm + mu * t2, nrm - mu * t2])
+    lever = np.tile(c.pos[:n][keep] - root, (4, 1))
+    return np.concatenate([edges, np.cross(lever, edges)], axis=1).T
+
+
+def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
+                  mu: float = 0.8) -> RootResidual:
+    """Root residual of ``motion`` in the probe's scene (see the module docstring)."""
+    from scipy.optimize import nnls
+
+    a = probe.avatar
+    m_free = copy.copy(probe.model)  # inverse dynamics without contacts
+    m_free.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    d_free = mujoco.MjData(m_free)
+    m, d = probe.model, probe.data
+    F, dt = len(motion), 1.0 / motion.fps
+    Q = a.qpos_of(motion.root_pos, motion.rotations)
+    qpos = np.tile(d_free.qpos, (F, 1))
+    qpos[:, a.qpos_adr:a.qpos_adr + Q.shape[1]] = Q
+    vhalf = np.zeros((max(F - 1, 0), m.nv))  # velocity between frames t and t+1
+    for t in range(F - 1):
+        mujoco.mj_differentiatePos(m, vhalf[t], dt, qpos[t], qpos[t + 1])
+    root_body = int(a.body_ids[0])
+    root_dof = int(m.jnt_dofadr[m.body_jntadr[root_body]])
+    mass = float(m.body_mass[a.body_ids].sum())
+    local = np.full(m.ngeom, -1)
+    local[a.geom_ids] = np.arange(len(a.geom_ids))
+    force, torque = np.zeros(F), np.zeros(F)
+    for t in range(1, F - 1):
+        d_free.qpos[:] = qpos[t]
+        d_free.qvel[:] = 0.5 * (vhalf[t - 1] + vhalf[t])
+        d_free.qacc[:] = (vhalf[t] - vhalf[t - 1]) / dt
+        mujoco.mj_inverse(m_free, d_free)
+        r = d_free.qfrc_inverse[root_dof:root_dof + 6]
+        R = d_free.xmat[root_body].reshape(3, 3)
+        wrench = np.concatenate([r[:3], R @ r[3:]])  # rotational dofs are in the body frame
+        d.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        A = _contact_columns(m, d, local, d.xpos[root_body], contact_tol, mu)
+        if A.shape[1]:
+            f, _ = nnls(A, wrench)
+            wrench = wrench - A @ f
+        force[t] = np.linalg.norm(wrench[:3]) / mass
+        torque[t] = np.linalg.norm(wrench[3:]) / mass
+    return RootResidual(force, torque, mass)

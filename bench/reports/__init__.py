@@ -1,0 +1,1 @@
+"""Pictures and pages: sweep plots, path plots, contact sheets, the HTML report."""

@@ -1,0 +1,1 @@
+"""Remote spaces: variants along the user-study axes and scenes fitted to real clips."""

@@ -1,0 +1,1 @@
+"""Studies over many runs: sweeps, corpus, score, gates, tuning."""

@@ -1,0 +1,560 @@
+"""Sweeps like the paper's user study (Sec. 9.5): one cell per size x yaw x method x params x clip.
+
+Each cell builds the remote variant of the pair's local scene (bench.spaces.variants), runs
+``bench.pipeline.adapt_clip`` in memory and stores one metrics row. Crash safety: every finished
+cell is written to ``OUT/cells/<cell_id>.json`` through a temp file and ``os.replace``, so a cell
+file is either complete or absent; ``OUT/results.parquet`` (and ``results.csv``) are rebuilt from
+the cell files at the end of every run. A rerun with the same ``OUT`` skips the finished cells, so
+an interrupted sweep resumes and no cell is ever stored twice (the cell id names the file).
+
+Row columns: the axes (``clip``, ``pair``, ``size``, ``yaw_deg``, ``object``, ``method``,
+``param_<name>``, ``cp_count`` when swept), ``status`` (ok | invalid_variant | error) and
+``message``, the avatar metrics under their metrics.json names, the user's with a ``user_``
+prefix, ``frames``, ``fps``, adapter timing, ``cell_seconds``, ``version_*`` and ``cell_id``.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bench.errors import BenchError
+
+STATUS_OK = "ok"
+STATUS_INVALID = "invalid_variant"
+STATUS_ERROR = "error"
+AXES = ("clip", "pair", "size", "yaw_deg", "object", "method")
+TIMING_COLUMNS = ("cell_seconds", "adapter_ms_median", "adapter_ms_p99")
+
+CellFn = Callable[["Cell"], dict[str, Any]]
+
+
+class SweepError(BenchError):
+    """A sweep specification or result folder is unusable."""
+
+
+def parse_range(text: str) -> tuple[float, ...]:
+    """Values of ``START:STOP:STEP`` (STOP included when on the grid), ``a,b,c`` or one number.
+
+    Float steps are counted, not accumulated: ``-0.5:0.8:0.1`` gives 14 values, each rounded to
+    12 decimals so that 0.1 * 3 prints as 0.3.
+    """
+    s = text.strip()
+    try:
+        if ":" in s:
+            parts = [float(p) for p in s.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if step == 0 or (stop - start) * step < 0:
+                raise SweepError(f"range {text!r}: STEP must be non-zero, from START to STOP")
+            n = math.floor((stop - start) / step + 1e-9) + 1
+            return tuple(round(start + i * step, 12) + 0.0 for i in range(n))
+        return tuple(float(p) for p in s.split(",") if p.strip())
+    except ValueError as e:
+        raise SweepError(f"range {text!r}: expected START:STOP:STEP, a,b,c or a number") from e
+
+
+def parse_params(items: Sequence[str] | None) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    """``["beta=0.05,0.1", "blend=true"]`` -> ``(("beta", (0.05, 0.1)), ("blend", (True,)))``."""
+    out: list[tuple[str, tuple[Any, ...]]] = []
+    for item in items or ():
+        name, eq, vals = item.partition("=")
+        if not eq or not name.strip() or not vals.strip():
+            raise SweepError(f"--param {item!r}: expected NAME=V1,V2,...")
+        if ":" in vals:
+            values: tuple[Any, ...] = parse_range(vals)
+        else:
+            values = tuple(_scalar(v) for v in vals.split(",") if v.strip())
+        out.append((name.strip(), values))
+    return tuple(out)
+
+
+def _scalar(v: str) -> Any:
+    v = v.strip()
+    if v.lower() in ("true", "false"):
+        return v.lower() == "true"
+    try:
+        return int(v)
+    except ValueError:
+        pass
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One sweep cell: the inputs that decide its result (and hence its id)."""
+
+    pair: str  # pair folder (absolute) whose local.xml the variant starts from
+    clip: str  # "default" or a motion file path
+    size: float = 0.0
+    yaw_deg: float = 0.0
+    object: str | None = None
+    method: str = "tps"
+    params: tuple[tuple[str, Any], ...] = ()
+    cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
+    seat_raise_m: float = 0.0  # raise ``object``'s seat (bench.spaces.variants, non-affine)
+
+    @property
+    def cell_id(self) -> str:
+        """Stable 16-hex hash of the inputs (same inputs, same id, on every machine)."""
+        d: dict[str, Any] = {"pair": self.pair, "clip": self.clip, "size": float(self.size),
+                             "yaw_deg": float(self.yaw_deg), "object": self.object,
+                             "method": self.method, "params": [list(p) for p in self.params]}
+        if self.cp_count is not None:  # only when set, so older cell ids stay valid
+            d["cp_count"] = int(self.cp_count)
+        if self.seat_raise_m:
+            d["seat_raise_m"] = float(self.seat_raise_m)
+        key = json.dumps(d, sort_keys=True)
+        return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+    def axes(self) -> dict[str, Any]:
+        """The row's axis columns."""
+        row: dict[str, Any] = {"clip": self.clip, "pair": self.pair, "size": float(self.size),
+                               "yaw_deg": float(self.yaw_deg), "object": self.object or "",
+                               "method": self.method}
+        for k, v in self.params:
+            row[f"param_{k}"] = v
+        if self.cp_count is not None:
+            row["cp_count"] = float(self.cp_count)
+        if self.seat_raise_m:
+            row["seat_raise_m"] = float(self.seat_raise_m)
+        return row
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The grid of a sweep; ``cells()`` is its product in a fixed order."""
+
+    pair: str
+    clips: tuple[str, ...] = ("default",)
+    sizes: tuple[float, ...] = (0.0,)
+    yaws: tuple[float, ...] = (0.0,)
+    object: str | None = None
+    methods: tuple[str, ...] = ("tps",)
+    params: tuple[tuple[str, tuple[Any, ...]], ...] = field(default=())
+    cp_counts: tuple[int | None, ...] = (None,)  # control points kept on ``object`` (Fig. 14)
+    seat_raise_m: float = 0.0  # raise ``object``'s seat by this in every cell
+
+    def cells(self) -> list[Cell]:
+        """Every combination clip x method x params x cp count x size x yaw, as cells."""
+        import itertools
+
+        names = [k for k, _ in self.params]
+        combos = list(itertools.product(*[v for _, v in self.params])) if self.params else [()]
+        return [Cell(self.pair, clip, float(s), float(y), self.object, m,
+                     tuple(zip(names, combo, strict=True)), n, self.seat_raise_m)
+                for clip in self.clips for m in self.methods for combo in combos
+                for n in self.cp_counts for s in self.sizes for y in self.yaws]
+
+
+def resolve_pair(pair: str) -> str:
+    """Absolute folder of a pair given as a folder or a shipped pair name (``pair_dir``)."""
+    p = Path(pair)
+    if not (p / "local.xml").exists():
+        try:
+            from mjcf_scenes.loader import pair_dir
+
+            p = Path(pair_dir(pair))
+        except Exception as e:  # noqa: BLE001 - any failure means "not a pair"
+            raise SweepError(f"--pair {pair!r}: neither a folder with local.xml nor a shipped "
+                             f"pair ({e})") from e
+    if not (p / "local.xml").exists():
+        raise SweepError(f"--pair {pair!r}: {p}/local.xml not found")
+    return str(p.resolve())
+
+
+# ---------------------------------------------------------------- production cell function
+
+@functools.lru_cache(maxsize=8)
+def load_clip(clip: str):
+    """The clip as ``bench.pipeline.LoadedClip`` (grounded, rest frame dropped), once per process.
+
+    ``default`` is the embedded generated clip (bench.motion_gen.generator) with its labels; a motion file
+    with ``CLIP.labels.csv`` beside it loads those labels too (bench.pipeline.load_clip).
+    """
+    from bench import pipeline
+
+    if clip == "default":
+        return pipeline.default_clip()[0]
+    if not Path(clip).exists():
+        raise SweepError(f"--motion {clip}: file not found")
+    return pipeline.load_clip(clip)
+
+
+@functools.lru_cache(maxsize=1)
+def _scratch_dir() -> Path:
+    return Path(tempfile.mkdtemp(prefix=f"avatar-sweep-{os.getpid()}-"))
+
+
+def build_pair(cell: Cell):
+    """The SpacePair of a cell: the pair's local.xml and its variant as remote.xml."""
+    from bench.spaces.variants import VariantSpec, write_pair
+    from mjcf_scenes.loader import load_pair
+
+    spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object,
+                       cp_count=cell.cp_count, seat_raise_m=cell.seat_raise_m)
+    d = write_pair(Path(cell.pair) / "local.xml", _scratch_dir() / "pair", spec)
+    return load_pair(d)
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Production cell: variant -> adapt_clip in memory -> flat metrics row."""
+    from adapter.config import AdapterConfig
+    from bench.pipeline import adapt_clip
+
+    clip = load_clip(cell.clip)
+    pair = build_pair(cell)
+    config = AdapterConfig().replace(**dict(cell.params)) if cell.params else None
+    result = adapt_clip(pair, clip, method=cell.method, config=config)
+    return flatten_metrics(result.metrics)
+
+
+def flatten_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
+    """metrics.json -> flat row: avatar block as-is, user block with ``user_``, scalars on top."""
+    row: dict[str, Any] = {}
+    for k, v in metrics.items():
+        if k == "avatar":
+            row.update(_flat(v, ""))
+        elif k == "user":
+            row.update(_flat(v, "user_"))
+        elif isinstance(v, dict):
+            row.update(_flat(v, f"{k}_"))
+        elif k != "method":
+            row[k] = _value(v)
+    return row
+
+
+def _flat(block: dict[str, Any], prefix: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in block.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}_"))
+        else:
+            out[f"{prefix}{k}"] = _value(v)
+    return out
+
+
+def _value(v: Any) -> Any:
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return v
+    if isinstance(v, int | float):
+        return float(v)
+    try:
+        import numpy as np
+
+        if isinstance(v, np.generic):
+            return float(v) if not isinstance(v, np.bool_) else bool(v)
+        if isinstance(v, np.ndarray):
+            return json.dumps(v.tolist())
+    except ImportError:  # pragma: no cover
+        pass
+    if isinstance(v, list | tuple):
+        return json.dumps(list(v))
+    return str(v)
+
+
+# ---------------------------------------------------------------- the runner
+
+@functools.lru_cache(maxsize=1)
+def versions() -> dict[str, str]:
+    """Versions stored in every row."""
+    from importlib import metadata
+
+    import numpy
+
+    out = {"version_numpy": numpy.__version__}
+    try:
+        out["version_package"] = metadata.version("avatar-adapt")
+    except metadata.PackageNotFoundError:
+        out["version_package"] = "unknown"
+    try:
+        import mujoco
+
+        out["version_mujoco"] = mujoco.__version__
+    except ImportError:
+        out["version_mujoco"] = "absent"
+    return out
+
+
+def execute_cell(cell_fn: CellFn, cell: Cell) -> dict[str, Any]:
+    """Run one cell, never raising: invalid variants and errors become the row's status."""
+    from bench.spaces.variants import VariantError
+
+    t0 = time.perf_counter()
+    row = cell.axes()
+    try:
+        metrics = cell_fn(cell)
+        for k in list(metrics):
+            if k in row:  # e.g. metrics' own clip/pair names: keep the axes, store as *_name
+                metrics[f"{k}_name"] = metrics.pop(k)
+        row.update(metrics)
+        row["status"], row["message"] = STATUS_OK, ""
+    except VariantError as e:
+        row["status"], row["message"] = STATUS_INVALID, str(e)
+    except Exception as e:  # noqa: BLE001 - a sweep reports a failing cell and goes on
+        row["status"], row["message"] = STATUS_ERROR, f"{type(e).__name__}: {e}"
+    row["cell_seconds"] = time.perf_counter() - t0
+    row.update(versions())
+    row["cell_id"] = cell.cell_id
+    return row
+
+
+def cells_dir(out_dir: str | Path) -> Path:
+    return Path(out_dir) / "cells"
+
+
+def finished_ids(out_dir: str | Path) -> set[str]:
+    """Ids of the cells already stored (complete files only; temp files are ignored)."""
+    d = cells_dir(out_dir)
+    return {p.stem for p in d.glob("*.json")} if d.exists() else set()
+
+
+def write_cell(out_dir: str | Path, row: dict[str, Any]) -> Path:
+    """Persist one row atomically: temp file in the same folder, fsync, os.replace."""
+    d = cells_dir(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    final = d / f"{row['cell_id']}.json"
+    fd, tmp = tempfile.mkstemp(prefix=f".{row['cell_id']}.", suffix=".tmp", dir=d)
+    with os.fdopen(fd, "w") as f:
+        json.dump(row, f, sort_keys=True, allow_nan=True)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, final)
+    return final
+
+
+def read_cells(out_dir: str | Path) -> list[dict[str, Any]]:
+    """All stored rows, in a deterministic order (axes, then parameters)."""
+    rows = []
+    for p in sorted(cells_dir(out_dir).glob("*.json")):
+        try:
+            rows.append(json.loads(p.read_text()))
+        except json.JSONDecodeError as e:
+            raise SweepError(f"{p}: corrupt cell file ({e.msg}); delete it to rerun") from e
+    return sorted(rows, key=_sort_key)
+
+
+def _sort_key(row: dict[str, Any]) -> tuple:
+    params = json.dumps({k: row[k] for k in sorted(row) if k.startswith("param_")}, sort_keys=True)
+    cp = row.get("cp_count")
+    return (row.get("clip", ""), row.get("method", ""), params, row.get("object", ""),
+            row.get("pair", ""), -1.0 if cp is None else float(cp), float(row.get("size", 0.0)),
+            float(row.get("yaw_deg", 0.0)))
+
+
+def write_results(out_dir: str | Path, csv: bool = False) -> Path:
+    """Rebuild OUT/results.parquet (and .csv) from the cell files; returns the parquet path."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = read_cells(out_dir)
+    cols: list[str] = []
+    for r in rows:
+        cols.extend(k for k in r if k not in cols)
+    front = [c for c in (*AXES, "status", "message") if c in cols]
+    cols = front + sorted(c for c in cols if c not in front)
+    data = {c: [r.get(c) for r in rows] for c in cols}
+    arrays = {}
+    for c, vals in data.items():
+        kinds = {type(v) for v in vals if v is not None}
+        if kinds and kinds <= {float, int} and bool not in kinds:
+            arrays[c] = pa.array([None if v is None else float(v) for v in vals], pa.float64())
+        elif kinds == {bool}:
+            arrays[c] = pa.array(vals, pa.bool_())
+        else:
+            arrays[c] = pa.array([None if v is None else str(v) for v in vals], pa.string())
+    table = pa.table(arrays) if arrays else pa.table({"cell_id": pa.array([], pa.string())})
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    final = out / "results.parquet"
+    tmp = out / f".results.{os.getpid()}.parquet.tmp"
+    pq.write_table(table, tmp)
+    os.replace(tmp, final)
+    if csv:
+        import pyarrow.csv as pcsv
+
+        tmpc = out / f".results.{os.getpid()}.csv.tmp"
+        pcsv.write_csv(table, tmpc)
+        os.replace(tmpc, out / "results.csv")
+    return final
+
+
+def read_results(path: str | Path) -> list[dict[str, Any]]:
+    """Rows of a results.parquet (or results.csv) as dicts."""
+    p = Path(path)
+    if not p.exists():
+        raise SweepError(f"{p}: results file not found")
+    if p.suffix == ".csv":
+        import pyarrow.csv as pcsv
+
+        return pcsv.read_csv(p).to_pylist()
+    import pyarrow.parquet as pq
+
+    try:
+        return pq.read_table(p).to_pylist()
+    except Exception as e:  # noqa: BLE001 - pyarrow raises several types
+        raise SweepError(f"{p}: not a readable parquet file ({e})") from e
+
+
+def _init_worker(clips: tuple[str, ...], preload: bool) -> None:
+    if preload:
+        for c in clips:
+            try:
+                load_clip(c)
+            except Exception:  # noqa: BLE001 - the cell itself will report it
+                pass
+
+
+def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_cell,
+              workers: int | None = None, backend: str = "local", progress: bool = True,
+              csv: bool = False, ray_address: str | None = None) -> list[dict[str, Any]]:
+    """Run the cells not yet stored in ``out_dir``, persist each, rebuild the results table.
+
+    ``workers`` defaults to all local cores; 1 runs in this process (backend ray: the CPUs of
+    the local Ray instance). ``ray_address`` (or ``RAY_ADDRESS``) points the ray backend at an
+    existing cluster instead. Returns all stored rows. One sweep process per ``out_dir`` at a
+    time (a second one would redo the same cells).
+    """
+    cells = list(cells)
+    ids = [c.cell_id for c in cells]
+    if len(set(ids)) != len(ids):
+        raise SweepError("the sweep lists the same cell twice")
+    done = finished_ids(out_dir)
+    todo = [c for c in cells if c.cell_id not in done]
+    cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
+    for stale in cells_dir(out_dir).glob(".*.tmp"):  # half-written files of a killed run
+        stale.unlink(missing_ok=True)
+    bar = _bar(len(cells), len(cells) - len(todo), progress)
+    try:
+        if backend == "ray":
+            _run_ray(todo, out_dir, cell_fn, workers, ray_address, bar)
+        elif backend == "local":
+            _run_local(todo, out_dir, cell_fn, workers, bar)
+        else:
+            raise SweepError(f"--backend {backend!r}: expected local or ray")
+    finally:
+        if bar is not None:
+            bar.close()
+    write_results(out_dir, csv=csv)
+    return read_cells(out_dir)
+
+
+def _bar(total: int, initial: int, progress: bool):
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="cell", desc="sweep", dynamic_ncols=True,
+                mininterval=0.5)
+
+
+def _run_local(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None, bar) -> None:
+    n = workers or os.cpu_count() or 1
+    if n <= 1 or len(todo) <= 1:
+        for c in todo:
+            write_cell(out_dir, execute_cell(cell_fn, c))
+            if bar is not None:
+                bar.update(1)
+        return
+    import multiprocessing as mp
+
+    clips = tuple(sorted({c.clip for c in todo}))
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx,
+                             initializer=_init_worker,
+                             initargs=(clips, cell_fn is run_cell)) as pool:
+        pending = {pool.submit(execute_cell, cell_fn, c) for c in todo}
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                write_cell(out_dir, f.result())
+                if bar is not None:
+                    bar.update(1)
+
+
+def _ray_init(ray, workers: int | None, address: str | None) -> tuple[bool, str | None]:
+    """Connect to ``address`` or start a private local instance.
+
+    Returns (whether this call initialised Ray, the local instance's temp dir or None).
+
+    The local instance gets ``workers`` CPUs (None: all cores), no dashboard, worker output kept
+    out of the sweep's console, a small object store (rows are a few kB) and its own temp dir
+    under /tmp (Ray's unix sockets must fit in 107 bytes, so not under a deep OUT), removed
+    at shutdown.
+    """
+    if ray.is_initialized():  # the caller's instance or cluster: use it as it is
+        return False, None
+    if address:
+        ray.init(address=address, log_to_driver=False, logging_level="WARNING")
+        return True, None
+    temp = tempfile.mkdtemp(prefix="avatar-ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
+    ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
+             log_to_driver=False, object_store_memory=RAY_OBJECT_STORE_BYTES,
+             logging_level="WARNING", _temp_dir=temp)
+    return True, temp
+
+
+RAY_OBJECT_STORE_BYTES = 128 * 1024 * 1024  # rows are small; Ray's default is 30% of RAM
+
+
+def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None,
+             address: str | None, bar) -> None:
+    """The cells as Ray tasks; each row is persisted as soon as ``ray.wait`` reports it."""
+    try:
+        import ray
+    except ImportError as e:
+        raise SweepError("--backend ray: ray is not installed (pip install 'avatar-adapt[ray]')"
+                         ) from e
+    if not todo:
+        return
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    started, temp = _ray_init(ray, workers, address)
+    try:
+        task = ray.remote(num_cpus=1)(execute_cell)
+        fn_ref = ray.put(cell_fn)  # shipped once, not once per cell
+        cell_of = {task.remote(fn_ref, c): c for c in todo}
+        pending = list(cell_of)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            if pending:  # collect whatever else finished meanwhile, without blocking
+                more, pending = ray.wait(pending, num_returns=len(pending), timeout=0)
+                ready += more
+            for ref in ready:
+                try:
+                    row = ray.get(ref)
+                except ray.exceptions.RayError as e:
+                    for r in pending:
+                        ray.cancel(r, force=True)
+                    c = cell_of[ref]
+                    raise SweepError(f"--backend ray: cell {c.cell_id} (size={c.size} "
+                                     f"yaw={c.yaw_deg} {c.method} {c.clip}) lost in Ray: "
+                                     f"{type(e).__name__}; finished cells are stored, rerun "
+                                     f"to resume") from e
+                write_cell(out_dir, row)
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if started:
+            ray.shutdown()
+        if temp is not None:
+            shutil.rmtree(temp, ignore_errors=True)
+
+
+def spec_dict(spec: SweepSpec) -> dict[str, Any]:
+    """JSON-able form of a spec (stored as OUT/sweep.json for the record)."""
+    return asdict(spec)
