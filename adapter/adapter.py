@@ -42,6 +42,7 @@ from adapter.kinematics import (
     mats_to_quats,
     quats_to_mats,
 )
+from adapter.mapping.space import SpaceMapping
 from adapter.motion.skeleton import Frame, Motion, Skeleton
 from adapter.refine import lift_rotation, soft_lift, tip_depths
 from adapter.solver import solve_limbs, solve_stage, solve_stage_clear
@@ -104,7 +105,6 @@ class Adapter:
         self.skeleton = skeleton
         self.roles = roles
         if mapping is None:
-            from adapter.mapping.space import SpaceMapping
 
             mapping = SpaceMapping.from_pair(pair, method=cfg.method)
         self.mapping = mapping

@@ -11,6 +11,10 @@ import argparse
 import importlib
 import sys
 
+from adapter.errors import AdapterError
+from bench.errors import BenchError
+from mjcf_scenes.errors import SceneError
+
 # command name -> module; a module that does not exist yet is left out of the CLI.
 COMMANDS: dict[str, str] = {
     "demo": "bench.commands.demo",
@@ -31,17 +35,8 @@ COMMANDS: dict[str, str] = {
 
 
 def _known_errors() -> tuple[type[BaseException], ...]:
-    from adapter.errors import AdapterError
-    from mjcf_scenes.errors import SceneError
-
-    errs: list[type[BaseException]] = [AdapterError, SceneError]
-    try:
-        from bench.errors import BenchError
-
-        errs.append(BenchError)
-    except ImportError:
-        pass
-    return tuple(errs)
+    """The project's exception roots: their messages are printed as one line, exit code 2."""
+    return (AdapterError, SceneError, BenchError)
 
 
 def build_parser() -> argparse.ArgumentParser:

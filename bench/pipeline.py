@@ -6,18 +6,28 @@ table is the number `adapt` writes to metrics.json for the same inputs.
 
 from __future__ import annotations
 
-import json
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from adapter.adapter import Adapter
+from adapter.config import AdapterConfig
+from adapter.motion.resample import resample
+from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion
+from bench.clips.placement import fits_as_is, move_on_floor, place_in_room
+from bench.clips.sanity import ground_motion, inspect_motion
+from bench.clips.sanity import load_clip as read_clip
 from bench.errors import BenchError
+from bench.evaluation.evaluate import evaluate
+from bench.evaluation.study_metrics import add_study_metrics
+from bench.motion_gen.generator import default_clip as _default
+from bench.motion_gen.labels import read_labels
+from bench.spaces.fit_scene import glitches
+from mjcf_scenes.loader import load_pair, pair_dir
 
 
 @dataclass
@@ -55,8 +65,6 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     are off by 2-6 cm, NOTES.md); generated clips (labels beside them) are left as they are.
     An AMC without ``asf`` uses the subject's ASF beside it (``16_11.amc`` -> ``16.asf``).
     """
-    from bench.clips.sanity import inspect_motion
-    from bench.clips.sanity import load_clip as read_clip
 
     path = Path(path)
     if not path.exists():
@@ -74,7 +82,6 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     if bad.any():
         notes["nan_frames"] = int(bad.sum())
     if not keep_rest and not path.with_suffix(".labels.csv").exists():
-        from bench.spaces.fit_scene import glitches
 
         lead, _ = glitches(motion)
         if lead:  # the cgspeed files blend out of the T-pose over their first frames
@@ -83,14 +90,12 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
             notes["first_file_frame"] = info.first_frame + lead
             notes["dropped_blend_in_frames"] = lead
     if fps and abs(fps - motion.fps) > 1e-6:
-        from adapter.motion.resample import resample
 
         motion, stream = resample(motion, fps), None  # resampled frames are all held-filled
         notes["resampled_fps"] = fps
     labels = None
     lab_path = path.with_suffix(".labels.csv")
     if lab_path.exists():
-        from bench.motion_gen.labels import read_labels
 
         labels = read_labels(lab_path)
         if len(labels) != len(motion):
@@ -100,7 +105,6 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     notes["anomalies"] = [" ".join(str(e).split()) for e in report.anomalies
                           if e.kind != "frozen"]
     if ground and labels is None:
-        from bench.clips.sanity import ground_motion
 
         motion, offset = ground_motion(motion, report.floor_z)
         if stream is not None:
@@ -133,7 +137,6 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
     ``mode``: "auto" (move only if needed), "always", "none". Generated clips (with labels)
     were made for their room and are never moved.
     """
-    from bench.clips.placement import fits_as_is, place_in_room
 
     if mode == "none" or clip.labels is not None:
         return clip
@@ -145,7 +148,6 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
                                         "clearance_m": pl.clearance_m})
     stream = None
     if clip.stream is not None:
-        from bench.clips.placement import move_on_floor
 
         stream = move_on_floor(clip.stream, pl.yaw_rad, np.asarray(pl.pivot), np.asarray(pl.shift))
     return LoadedClip(motion, clip.labels, clip.name, notes, stream)
@@ -153,7 +155,6 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
 
 def default_clip() -> tuple[LoadedClip, Any]:
     """The embedded default: the generated office clip and the office pair."""
-    from bench.motion_gen.generator import default_clip as _default
 
     motion, labels, pair = _default()
     return LoadedClip(motion, labels, "office_default", {"generated": True}), pair
@@ -161,7 +162,6 @@ def default_clip() -> tuple[LoadedClip, Any]:
 
 def load_pair_arg(arg: str | os.PathLike):
     """A scene pair from a folder or the name of a shipped pair."""
-    from mjcf_scenes.loader import load_pair, pair_dir
 
     p = Path(arg)
     if not p.exists():
@@ -181,10 +181,6 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     ``physics`` adds the root residual of bench.probe.residual (force/torque MuJoCo's inverse dynamics
     needs at the root beyond what the contacts can give, N/kg) to both blocks, ~0.4 ms/frame.
     """
-    from adapter.adapter import Adapter
-    from adapter.config import AdapterConfig
-    from adapter.motion.roles import roles_for
-    from bench.evaluation.evaluate import evaluate
 
     if isinstance(clip, Motion):
         clip = LoadedClip(clip, labels)
@@ -210,7 +206,6 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
         "user": ev.summary["user"],
         "clip_notes": clip.notes,
     }
-    from bench.evaluation.study_metrics import add_study_metrics  # Figs. 11, 15, 16 study metrics
 
     add_study_metrics(metrics, motion, avatar, diags, pair, roles, adapter.mapping.floor)
     per_frame = dict(ev.per_frame)
@@ -221,56 +216,3 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
         per_frame[f"importance_{name}"] = imp[:, k]
     per_frame["flags"] = np.array([";".join(d.flags) for d in diags])
     return AdaptResult(avatar, diags, metrics, per_frame)
-
-
-def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str | os.PathLike,
-                  extra: dict | None = None) -> Path:
-    """Write avatar.bvh, metrics.json, frames.csv and paths.png to ``out`` atomically
-    (a temporary folder beside it, moved into place), so a failed run leaves no partial files."""
-    from adapter.motion.bvh import write_bvh
-    from bench.reports.paths import plot_paths
-
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        write_bvh(result.avatar, tmp / "avatar.bvh")
-        metrics = dict(result.metrics)
-        if extra:
-            metrics.update(extra)
-        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
-        _write_frames_csv(result.per_frame, len(result.avatar), result.avatar.fps,
-                          tmp / "frames.csv")
-        plot_paths(pair, clip.motion.positions(), result.avatar.positions(), roles,
-                   tmp / "paths.png", title=f"{clip.name}: {pair.name}, {result.metrics['method']}")
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def _write_frames_csv(per_frame: dict[str, np.ndarray], n: int, fps: float, path: Path) -> None:
-    import csv
-
-    cols = [k for k, v in per_frame.items() if np.ndim(v) == 1 and len(v) == n]
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["frame", "time_s", *cols])
-        for i in range(n):
-            row = [i, f"{i / fps:.4f}"]
-            for c in cols:
-                v = per_frame[c][i]
-                row.append(f"{v:.6g}" if isinstance(v, float | np.floating) else
-                           (int(v) if isinstance(v, bool | np.bool_) else v))
-            w.writerow(row)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from mjcf_scenes.autocp import DUPLICATE_TOL, floor_control_points, object_control_points
@@ -93,8 +94,6 @@ def _site_index(path: Path, site: str, prefix: str) -> tuple[str, int]:
 
 def load_scene(xml: str | Path) -> Scene:
     """Compile an MJCF room and return its Scene (objects, room, floor, control points)."""
-    import mujoco
-
     path = Path(xml)
     if not path.is_file():
         raise SceneError(f"{path}: scene file not found")

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+import trimesh
 from scipy.spatial import ConvexHull
 
 from mjcf_scenes.errors import SceneError
@@ -57,9 +58,7 @@ class Geom:
             raise SceneError(f"geom '{self.name}': a mesh geom needs vertices and faces")
 
     @cached_property
-    def _trimesh(self):  # noqa: ANN202 - trimesh imported lazily
-        import trimesh
-
+    def _trimesh(self) -> trimesh.Trimesh:
         return trimesh.Trimesh(self.vertices, self.faces, process=True)
 
     @cached_property

@@ -8,6 +8,8 @@ Euler orders are written like BVH channel lists, e.g. ``"ZXY"`` means R = Rz @ R
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -124,7 +126,6 @@ def mat_to_euler_deg(R: np.ndarray, order: str) -> np.ndarray:
     """Inverse of :func:`euler_deg_to_mat` (angles in degrees, in the order given)."""
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
-    import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # gimbal lock: still a valid decomposition

@@ -21,6 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from adapter.errors import AdapterError, MotionError
+from adapter.motion.asf import read_amc, read_asf
+from adapter.motion.bvh import read_bvh
+from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, Skeleton, end_site_positions, fk
 
 
@@ -164,8 +167,6 @@ def _side(name: str) -> str | None:
 
 def _parts(skel: Skeleton) -> tuple[_Parts, str]:
     try:
-        from adapter.motion.roles import roles_for
-
         r = roles_for(skel)
         feet = {}
         for k, side in enumerate(("left", "right")):
@@ -505,7 +506,6 @@ def load_clip(path: str | Path, asf: str | Path | None = None, fps: float = 120.
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".amc":
-        from adapter.motion.asf import read_amc, read_asf
 
         if asf is None:
             raise MotionError(f"{p}: an AMC clip needs its skeleton: pass --asf FILE.asf")
@@ -514,7 +514,6 @@ def load_clip(path: str | Path, asf: str | Path | None = None, fps: float = 120.
         return m, ClipInfo(str(p), "amc", sk.units, sk.metres_per_unit, 1,
                            (f"AMC has no frame rate: {fps:g} fps assumed",))
     if suffix == ".bvh":
-        from adapter.motion.bvh import read_bvh
 
         m = read_bvh(p, allow_nan=allow_nan)
         binfo = getattr(m, "info", None)

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+from adapter.config import AdapterConfig
+from adapter.motion.roles import roles_for
+from bench.evaluation.tables import format_table
+from bench.pipeline import adapt_clip, load_clip, load_pair_arg, place_clip
+from bench.reports.run_outputs import write_outputs
+
 HELP = "adapt a user motion from a pair's local room to its remote room and measure both"
 
 
@@ -25,9 +31,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from adapter.config import AdapterConfig
-    from adapter.motion.roles import roles_for
-    from bench.pipeline import adapt_clip, load_clip, load_pair_arg, place_clip, write_outputs
 
     config = AdapterConfig.from_toml(args.config) if args.config else AdapterConfig()
     clip = load_clip(args.motion, asf=args.asf, fps=args.fps)
@@ -45,43 +48,3 @@ def run(args: argparse.Namespace) -> int:
         print(f"clip anomaly (the user's, not the adapter's): {a}")
     print(f"wrote {out}/avatar.bvh, metrics.json, frames.csv, paths.png")
     return 0
-
-
-KEY_METRICS = (
-    ("penetration_furniture_max_m", "furniture pen. max (m)", "{:.3f}"),
-    ("penetration_floor_max_m", "floor pen. max (m)", "{:.3f}"),
-    ("float_mean_m", "float mean (m)", "{:.3f}"),
-    ("skate_mm", "skate (mm)", "{:.2f}"),
-    ("skate_ratio", "skate ratio", "{:.3f}"),
-    ("contact_recall", "contact recall", "{:.2f}"),
-    ("contact_precision", "contact precision", "{:.2f}"),
-    ("contact_error_mean_m", "contact error (m)", "{:.3f}"),
-    ("locomotion_collision_frames", "locomotion collisions (frames)", "{:.0f}"),
-    ("jerk_mean", "jerk mean (m/s^3)", "{:.1f}"),
-    ("step_length_mean_m", "step length (m)", "{:.3f}"),
-    ("root_force_p95", "root residual force p95 (N/kg)", "{:.2f}"),
-)
-
-
-def format_table(results: dict[str, dict]) -> str:
-    """Key metrics as a text table: one column per method, plus the user's own reference."""
-    names = list(results)
-    first = results[names[0]]
-    head = ["metric", "user", *names]
-    rows = []
-    for key, label, fmt in KEY_METRICS:
-        def cell(block, key=key, fmt=fmt):
-            v = block.get(key)
-            return "-" if v is None or (isinstance(v, float) and v != v) else fmt.format(v)
-
-        rows.append([label, cell(first["user"]), *(cell(results[n]["avatar"]) for n in names)])
-    rows.append(["adapter ms/frame (median)", "", *(f"{results[n]['adapter_ms_median']:.3f}"
-                                                    for n in names)])
-    widths = [max(len(str(r[i])) for r in [head, *rows]) for i in range(len(head))]
-    lines = [
-        "  ".join(str(c).ljust(w) if i == 0 else str(c).rjust(w)
-                  for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-        for r in [head, *rows]
-    ]
-    lines.insert(1, "-" * len(lines[0]))
-    return "\n".join(lines)

@@ -12,6 +12,7 @@ import argparse
 
 from adapter.mapping.diagnostics import JacobianReport, PairDiagnostics, RoundtripError
 from adapter.mapping.space import METHODS, SpaceMapping
+from mjcf_scenes.loader import load_pair
 
 HELP = "check a scene pair's environment mapping: fold-overs (det J), conditioning, round trip"
 
@@ -52,7 +53,6 @@ def failures(diag: PairDiagnostics, max_cond: float) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjcf_scenes.loader import load_pair
 
     pair = load_pair(args.pair)
     mapping = SpaceMapping.from_pair(pair, method=args.method, inverse=args.inverse)

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from adapter.motion.bvh import write_bvh
+from adapter.motion.resample import resample
+from bench.clips.sanity import load_clip
+from bench.errors import BenchError
 
 HELP = "convert an AMC (with --asf) or BVH clip to BVH, optionally resampling with --fps"
 
@@ -20,12 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
-    from adapter.motion.bvh import write_bvh
-    from adapter.motion.resample import resample
-    from bench.clips.sanity import load_clip
-    from bench.errors import BenchError
 
     if Path(args.out).suffix.lower() != ".bvh":
         raise BenchError(f"convert: --out {args.out}: only .bvh output is supported")

@@ -11,6 +11,8 @@ import argparse
 import os
 import time
 
+from bench.studies.corpus import STATUS_OK, run_corpus
+
 HELP = "run every clip of a folder through adapt (tps, affine, naive) into one table"
 
 
@@ -31,7 +33,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.studies.corpus import STATUS_OK, run_corpus
 
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     t0 = time.perf_counter()

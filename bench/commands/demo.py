@@ -12,6 +12,13 @@ import json
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
+from adapter.motion.roles import roles_for
+from bench.evaluation.tables import format_table
+from bench.pipeline import adapt_clip, default_clip
+from bench.reports.run_outputs import write_outputs
+
 HELP = "run the embedded default (generated office clip) with tps, affine and naive mappings"
 
 
@@ -21,11 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
 
-    from adapter.motion.roles import roles_for
-    from bench.commands.adapt import format_table
-    from bench.pipeline import adapt_clip, default_clip, write_outputs
 
     t0 = time.perf_counter()
     clip, pair = default_clip()

@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from bench.errors import BenchError
+from bench.spaces.fit_scene import FitConfig, fit_clip
+
 HELP = "fit furniture under a clip's contacts: writes DIR/local.xml, remote.xml, user.bvh, labels"
 
 
@@ -18,8 +21,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.errors import BenchError
-    from bench.spaces.fit_scene import FitConfig, fit_clip
 
     if not args.clearance > 0:
         raise BenchError(f"--clearance must be > 0 m, got {args.clearance}")

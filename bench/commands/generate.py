@@ -5,6 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from adapter.motion.bvh import write_bvh
+from bench.motion_gen.generator import generate
+from bench.motion_gen.skeletons import skeleton_by_name
+from mjcf_scenes.loader import load_scene, pair_dir, shipped_pairs
+
 HELP = "generate a user motion in a local scene (BVH + CLIP.labels.csv)"
 
 
@@ -28,7 +33,6 @@ def labels_path(bvh: str | Path) -> Path:
 
 def load_scene_arg(arg: str):  # noqa: ANN201 - returns mjcf_scenes.Scene
     """A scene from an MJCF path or a shipped pair name (its local room)."""
-    from mjcf_scenes.loader import load_scene, pair_dir, shipped_pairs
 
     if arg in shipped_pairs():
         return load_scene(pair_dir(arg) / "local.xml")
@@ -36,9 +40,6 @@ def load_scene_arg(arg: str):  # noqa: ANN201 - returns mjcf_scenes.Scene
 
 
 def run(args: argparse.Namespace) -> int:
-    from adapter.motion.bvh import write_bvh
-    from bench.motion_gen.generator import generate
-    from bench.motion_gen.skeletons import skeleton_by_name
 
     scene = load_scene_arg(args.scene)
     motion, labels = generate(scene, args.script, skeleton_by_name(args.skeleton), args.fps,

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
+
+from bench.clips.sanity import inspect_motion, load_clip
 
 HELP = "sanity report of a motion clip: floor, grounding, heading, contacts, anomalies"
 
@@ -18,10 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-    from pathlib import Path
 
-    from bench.clips.sanity import inspect_motion, load_clip
 
     motion, info = load_clip(args.clip, asf=args.asf, fps=args.amc_fps, keep_rest=args.keep_rest)
     report = inspect_motion(motion, info)

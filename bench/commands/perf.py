@@ -20,7 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from bench.perf.mapping_timing import per_call_us
+from adapter.kinematics import fk_into, quats_to_mats
+from adapter.motion.roles import roles_for
+from adapter.motion.skeleton import fk
+from bench.evaluation.evaluate import evaluate
+from bench.perf.adapter_latency import format_perf, run_perf
+from bench.perf.mapping_timing import bench_mapping, per_call_us
+from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
+from bench.probe.probe import Probe
 
 HELP = "benchmark the adapter (latency per frame, per stage), FK, mappings, probe and metrics"
 
@@ -33,7 +40,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _walk_clip(arg: str | None):
-    from bench.pipeline import load_clip
 
     if arg:
         return load_clip(arg)
@@ -60,8 +66,6 @@ def machine() -> str:
 def bench_fk(motion) -> dict[str, float]:
     """FK three ways: the numpy reference on one frame and on the whole clip (analysis), and the
     adapter's numba hot path (quaternions -> matrices -> positions into preallocated buffers)."""
-    from adapter.kinematics import fk_into, quats_to_mats
-    from adapter.motion.skeleton import fk
 
     sk = motion.skeleton
     one = per_call_us(lambda: fk(sk, motion.root_pos[0], motion.rotations[0]))
@@ -85,8 +89,6 @@ def bench_fk(motion) -> dict[str, float]:
 
 
 def bench_probe(motion, pair) -> dict[str, float]:
-    from adapter.motion.roles import roles_for
-    from bench.probe.probe import Probe
 
     roles = roles_for(motion.skeleton)
     probe = Probe(pair.local, motion.skeleton, roles)
@@ -99,9 +101,6 @@ def bench_probe(motion, pair) -> dict[str, float]:
 
 def bench_metrics(clip, pair) -> dict[str, float]:
     """Cost of evaluate() (both probes + every metric) per frame, and of the whole adapt run."""
-    from adapter.motion.roles import roles_for
-    from bench.evaluation.evaluate import evaluate
-    from bench.pipeline import adapt_clip
 
     roles = roles_for(clip.motion.skeleton)
     t0 = time.perf_counter()
@@ -115,10 +114,6 @@ def bench_metrics(clip, pair) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from adapter.mapping.space import SpaceMapping  # noqa: F401  (import cost outside the timings)
-    from bench.perf.adapter_latency import format_perf, run_perf
-    from bench.perf.mapping_timing import bench_mapping
-    from bench.pipeline import default_clip, load_pair_arg, place_clip
 
     out: dict[str, Any] = {"machine": machine()}
     print(f"machine: {out['machine']}")

@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+from adapter.motion.bvh import read_bvh
+from adapter.motion.roles import roles_for
+from bench.errors import BenchError
+from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
+from bench.probe.render import ViewConfig, render_frames_png, render_video, select_gl
 
 HELP = "render the user in the local room beside the avatar in the remote room (MP4 / PNG)"
 
@@ -34,8 +41,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
     """(avatar Motion, how it was obtained)."""
-    from adapter.motion.bvh import read_bvh
-    from bench.errors import BenchError
 
     user = clip.motion
     if args.avatar:
@@ -49,19 +54,13 @@ def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
             print(f"render: note: {args.avatar} has {len(av)} frames, the user {len(user)}; "
                   "showing the common part", file=sys.stderr)
         return av, args.avatar
-    from bench.pipeline import adapt_clip
 
     res = adapt_clip(pair, clip, method=args.method, roles=roles)
     return res.avatar, f"adapter ({args.method})"
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
-    from adapter.motion.roles import roles_for
-    from bench.errors import BenchError
-    from bench.pipeline import default_clip, load_clip, load_pair_arg, place_clip
-    from bench.probe.render import ViewConfig, render_frames_png, render_video, select_gl
 
     if args.fps <= 0 or args.width < 16 or args.height < 16:
         raise BenchError("render: --fps must be > 0 and --width/--height at least 16 pixels")

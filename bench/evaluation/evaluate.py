@@ -27,28 +27,23 @@ Summary keys of each block ("user": probed in the local room, "avatar": in the r
 
 from __future__ import annotations
 
-import hashlib
-from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 import metrics as M
-from adapter.motion.skeleton import Motion, Skeleton
+from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
-from bench.probe.probe import Probe, ProbeResult
+from bench.probe.cache import probe_for
+from bench.probe.probe import ProbeResult
+from bench.probe.residual import root_residual
 
 if TYPE_CHECKING:
     from adapter.motion.roles import Roles
 
 KEY_NAMES = ("root", "lhand", "rhand", "lfoot", "rfoot")
-_PROBES: OrderedDict[tuple[str, str], Probe] = OrderedDict()
-_PROBE_CACHE_SIZE = 16
-
-
 @dataclass(frozen=True, eq=False)
 class EvalResult:
     """``summary`` {"avatar": {...}, "user": {...}} of floats; ``per_frame`` 1-D arrays (F,)
@@ -58,41 +53,6 @@ class EvalResult:
     per_frame: dict[str, np.ndarray]
     user_probe: ProbeResult
     avatar_probe: ProbeResult
-
-
-def _skeleton_key(skel: Skeleton) -> str:
-    h = hashlib.sha1(("|".join(skel.names)).encode())
-    h.update(np.ascontiguousarray(skel.offsets).tobytes())
-    h.update(np.ascontiguousarray(skel.parents).tobytes())
-    return h.hexdigest()
-
-
-def _scene_key(scene: Any) -> str:
-    """Hash of the scene's MJCF text (a Scene's ``xml``, a file's content, or the text itself),
-    so a file rewritten in place (sweep variants) never reuses a stale probe."""
-    xml = getattr(scene, "xml", None)
-    if isinstance(xml, str):
-        text = str(getattr(scene, "path", "")) + xml
-    elif isinstance(scene, (str, Path)) and not str(scene).lstrip().startswith("<") \
-            and Path(scene).is_file():
-        text = str(Path(scene).resolve()) + Path(scene).read_text()
-    else:
-        text = str(scene)
-    return hashlib.sha1(text.encode()).hexdigest()
-
-
-def probe_for(scene: Any, skeleton: Skeleton, roles: Roles) -> Probe:
-    """A Probe for (scene, skeleton), cached per process: compiling the model costs ~10 ms."""
-    key = (_scene_key(scene), _skeleton_key(skeleton))
-    p = _PROBES.get(key)
-    if p is None:
-        p = Probe(scene, skeleton, roles)
-        _PROBES[key] = p
-        while len(_PROBES) > _PROBE_CACHE_SIZE:
-            _PROBES.popitem(last=False)
-    else:
-        _PROBES.move_to_end(key)
-    return p
 
 
 def label_matrix(labels: Any, n_frames: int) -> np.ndarray:
@@ -216,7 +176,6 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
     s_av["step_length_ratio"] = (s_av["step_length_mean_m"] / s_user["step_length_mean_m"]
                                  if s_user["step_length_mean_m"] > 0 else 0.0)
     if physics:
-        from bench.probe.residual import root_residual
 
         s_user.update(root_residual(probe_for(pair.local, user.skeleton, roles), user).summary())
         s_av.update(root_residual(probe_for(pair.remote, avatar.skeleton, roles),

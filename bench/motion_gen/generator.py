@@ -34,11 +34,12 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
+from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, Skeleton, fk
 from bench.errors import BenchError
 from bench.motion_gen.labels import CONTACT_TOL, PELVIS_SEAT_CLEARANCE, Labels
 from bench.motion_gen.path import plan_path, polygon_distance, smooth_polyline
-from bench.motion_gen.pose import Poser, PoseTargets
+from bench.motion_gen.pose import Poser, PoseTargets, rig_for
 from bench.motion_gen.skeletons import (
     ANKLE_HEIGHT,
     HEEL_OFFSET,
@@ -48,6 +49,8 @@ from bench.motion_gen.skeletons import (
     TOE_TIP_OFFSET,
     cmu_skeleton,
 )
+from bench.probe.cache import probe_for
+from mjcf_scenes.loader import load_pair, pair_dir
 
 ACTIONS = ("walk", "run", "turn", "sit", "stand", "touch", "lean", "foot_on_seat", "idle")
 DEFAULT_SCRIPT = Path(__file__).parent / "data" / "office_default.toml"
@@ -778,7 +781,6 @@ def foot_sole_points(skeleton: Skeleton, rig_foot: tuple[int, int], pos: np.ndar
 def contact_measures(scene: Any, skeleton: Skeleton, motion_pos: np.ndarray,
                      motion_rot: np.ndarray, names: list[list[str]]) -> np.ndarray:
     """Distance (F, 5) of each key joint to its named object per bench.motion_gen.labels (NaN if none)."""
-    from bench.motion_gen.pose import rig_for
 
     rig = rig_for(skeleton)
     F = motion_pos.shape[0]
@@ -814,8 +816,6 @@ def _probe_agrees(scene: Any, motion: Motion, intended: list[list[str]]) -> np.n
     body within CONTACT_TOL of its intended object; None when the scene has no MJCF model."""
     if getattr(scene, "xml", None) is None:
         return None
-    from adapter.motion.roles import roles_for
-    from bench.evaluation.evaluate import probe_for
 
     res = probe_for(scene, motion.skeleton, roles_for(motion.skeleton)).measure_motion(motion)
     names = np.array(intended, dtype=object)
@@ -931,7 +931,6 @@ DEFAULT_PAIR = "office"
 def default_clip(seed: int = 0) -> tuple[Motion, Labels, Any]:
     """The embedded default: ~20 s in the ``office`` pair (walk in, sit on a chair, stand, walk
     to the table, touch it, walk out), 120 fps, CMU skeleton. Cached per process."""
-    from mjcf_scenes.loader import load_pair, pair_dir
 
     pair = load_pair(pair_dir(DEFAULT_PAIR))
     motion, labels = generate(pair.local, load_script(DEFAULT_SCRIPT), cmu_skeleton(), 120.0,

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from adapter.motion.roles import roles_for
 from adapter.motion.rotations import mat_to_quat, mat_to_rotvec, rotvec_to_mat
 from adapter.motion.skeleton import Skeleton, fk
-from bench.errors import BenchError
 
 # role -> candidate joint names (built-in CMU Daz and Mixamo skeletons)
 _NAMES = {
@@ -65,10 +65,6 @@ def rig_for(skeleton: Skeleton) -> Rig:
             return Rig(**kw)
         except ValueError:
             continue
-    try:
-        from adapter.motion.roles import roles_for
-    except ImportError as e:  # pragma: no cover - roles module is part of the project
-        raise BenchError(f"skeleton with root {names[0]!r}: no generator rig") from e
     r = roles_for(skeleton)
     return Rig(r.root, tuple(r.spine), r.neck, r.head, tuple(r.shoulder), tuple(r.elbow),
                tuple(r.hand), tuple(r.hip), tuple(r.knee), tuple(r.foot))

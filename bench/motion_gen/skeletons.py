@@ -19,6 +19,7 @@ from functools import lru_cache
 import numpy as np
 
 from adapter.motion.skeleton import Skeleton
+from bench.errors import BenchError
 
 ANKLE_HEIGHT = 0.08  # m, ankle joint above the floor with the foot flat
 SOLE_RADIUS = 0.02  # m, heel / toe-tip points above the floor with the foot flat
@@ -131,7 +132,6 @@ SKELETONS = {"cmu": cmu_skeleton, "mixamo": mixamo_skeleton}
 
 def skeleton_by_name(name: str) -> Skeleton:
     """``cmu`` or ``mixamo``; BenchError naming the choices otherwise."""
-    from bench.errors import BenchError
 
     try:
         return SKELETONS[name]()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,8 +20,11 @@ import numpy as np
 from adapter.adapter import STAGES, Adapter
 from adapter.config import AdapterConfig
 from adapter.kinematics import fk_into, quats_to_mats
+from adapter.motion.bvh import read_bvh
+from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion
 from adapter.targets import signed_distances
+from mjcf_scenes.loader import load_pair, pair_dir
 
 
 def _lower_bound_ms(ad: Adapter, motion: Motion, frames: np.ndarray) -> np.ndarray:
@@ -54,7 +58,6 @@ def run_perf(motion: Motion, pair: Any, roles: Any = None, config: AdapterConfig
     lower_bound_ms_p99, stage_ms_median {stage: ms}, stage_ms_p99, iterations_median {stage: n},
     iterations_max, frames, joints, objects.
     """
-    from adapter.motion.roles import roles_for
 
     roles = roles or roles_for(motion.skeleton)
     ad = Adapter(pair, motion.skeleton, roles, config)
@@ -105,10 +108,7 @@ def format_perf(res: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m bench.perf.adapter_latency [clip.bvh] [pair-name]`` (defaults: CMU 07_01, office)."""
-    from pathlib import Path
 
-    from adapter.motion.bvh import read_bvh
-    from mjcf_scenes.loader import load_pair, pair_dir
 
     argv = sys.argv[1:] if argv is None else argv
     default = Path(__file__).resolve().parents[3] / "shared/mocap/cmu/07_01.bvh"

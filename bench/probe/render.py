@@ -18,7 +18,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import mujoco
 import numpy as np
+from tqdm import tqdm
 
 from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
@@ -93,7 +95,6 @@ class SceneView:
     """One scene + avatar model with its own GL context, camera and offscreen buffer."""
 
     def __init__(self, avatar: AvatarModel, view: ViewConfig, title: str = "") -> None:
-        import mujoco
 
         self.mj = mujoco
         self.avatar, self.view, self.title = avatar, view, title
@@ -213,7 +214,6 @@ def render_video(user: Motion, avatar: Motion, pair: Any, roles: Roles, out: str
                  ) -> int:
     """Write an MP4 of user | avatar side by side at ``fps``; returns the number of frames."""
     import imageio.v2 as imageio
-    from tqdm import tqdm
 
     sbs = SideBySide(user, avatar, pair, roles, view)
     idx = sample_frames(sbs.n, user.fps, fps)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.optimize import nnls
 
 from adapter.motion.skeleton import Motion
 from bench.probe.probe import Probe
@@ -69,7 +70,6 @@ def _contact_columns(m, d, avatar_local: np.ndarray, root: np.ndarray, tol: floa
 def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
                   mu: float = 0.8) -> RootResidual:
     """Root residual of ``motion`` in the probe's scene (see the module docstring)."""
-    from scipy.optimize import nnls
 
     a = probe.avatar
     m_free = copy.copy(probe.model)  # inverse dynamics without contacts

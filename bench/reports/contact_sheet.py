@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from adapter.motion.skeleton import Motion
+from bench.motion_gen.pose import rig_for
 
 
 def _bones(motion: Motion) -> list[tuple[int, int]]:
@@ -82,7 +83,6 @@ def top_view(motion: Motion, scene: Any, path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from bench.motion_gen.pose import rig_for
 
     rig = rig_for(motion.skeleton)
     pos = motion.positions()

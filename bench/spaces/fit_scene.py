@@ -30,10 +30,14 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from adapter.motion.bvh import write_bvh
+from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, end_site_positions, fk
+from bench.clips.sanity import load_clip
 from bench.errors import BenchError
 from bench.motion_gen.labels import KEY_JOINTS, Labels
 from bench.probe.avatar_model import BodyShape, _bone_radii, _foot_geoms, _hand_tip
+from bench.spaces.variants import make_variant
 
 
 @dataclass(frozen=True)
@@ -185,7 +189,6 @@ class _Body:
     spheres is within 0.03 r of the capsule), with their radii ``radius`` (N,)."""
 
     def __init__(self, motion: Motion, shape: BodyShape | None = None) -> None:
-        from adapter.motion.roles import roles_for
 
         self.motion = motion
         self.roles = r = roles_for(motion.skeleton)
@@ -730,7 +733,6 @@ def _room(body_xy: np.ndarray, objects: list[FittedObject], margin: float) -> np
 def write_pair(result: FitResult, out_local: str | Path, config: FitConfig | None = None
                ) -> Path:
     """Write local.xml (at ``out_local``), remote.xml, user.bvh and user.labels.csv beside it."""
-    from adapter.motion.bvh import write_bvh
 
     cfg = config or FitConfig()
     out_local = Path(out_local)
@@ -741,7 +743,6 @@ def write_pair(result: FitResult, out_local: str | Path, config: FitConfig | Non
     out_local.write_text(_scene_xml(f"{d.name}_local", room, result.objects))
     # the remote room comes from the sweeps' own variant code (bench.spaces.variants), so a fitted pair
     # is swept exactly like a shipped one: room scaled about its centre, objects moved with it
-    from bench.spaces.variants import make_variant
 
     (d / "remote.xml").write_text(make_variant(out_local, size=cfg.remote_scale - 1.0))
     write_bvh(result.motion, d / "user.bvh")
@@ -752,7 +753,6 @@ def write_pair(result: FitResult, out_local: str | Path, config: FitConfig | Non
 def fit_clip(path: str | Path, out_local: str | Path, config: FitConfig | None = None
              ) -> FitResult:
     """Read a clip (BVH; T-pose frame dropped), fit its scene and write the pair folder."""
-    from bench.clips.sanity import load_clip
 
     motion, _ = load_clip(path)
     if len(motion) < 2:

@@ -39,6 +39,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from bench.errors import BenchError
@@ -159,7 +160,6 @@ class SceneLayout:
 
 
 def _compile(xml_text: str, label: str):
-    import mujoco
 
     try:
         model = mujoco.MjModel.from_xml_string(xml_text)
@@ -193,7 +193,6 @@ def _subtree(model, root: int) -> list[int]:
 
 def layout(model, data) -> SceneLayout:
     """Room polygon, floor height, object footprints and poses of a compiled scene."""
-    import mujoco
 
     names = {i: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i) or "" for i in
              range(model.nsite)}
@@ -331,7 +330,6 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
     bodies = _xml_bodies(wb)
     if len(bodies) != model.nbody:
         raise VariantError(f"{path}: body count mismatch between XML and model (unsupported MJCF)")
-    import mujoco
 
     top_ids = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b): b for b in _top_bodies(model)}
     yaw_q = np.array([math.cos(math.radians(spec.yaw_deg) / 2), 0, 0,
@@ -545,7 +543,6 @@ def _seat_zmap(z: float, fz: float, seat: float, raise_m: float) -> float:
 
 def _seat_z(model, data, name: str, label: str) -> float:
     """World z of the top of the object's largest horizontal box (a chair seat, a table top)."""
-    import mujoco
 
     b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
     best, top = -1.0, None
@@ -567,7 +564,6 @@ def _seat_z(model, data, name: str, label: str) -> float:
 def _raise_seat(model, bodies: list[ET.Element], b: int, zmap, label: str, name: str) -> None:
     """Apply the world-z map ``zmap`` to the geoms and sites of top-level body b (no children):
     each vertical box/cylinder/capsule keeps its bottom and top on the map, spheres their centre."""
-    import mujoco
 
     if _subtree(model, b) != [b]:
         raise VariantError(f"{label}: seat_raise_m needs object {name!r} without child bodies")
@@ -610,7 +606,6 @@ def _raise_seat(model, bodies: list[ET.Element], b: int, zmap, label: str, name:
 def _scale_subtree_z(model, bodies: list[ET.Element], b: int, sz: float, label: str,
                      name: str) -> None:
     """Scale local z of every frame, geom and site below top-level body b (world z about floor)."""
-    import mujoco
 
     top_q = model.body_quat[b]
     if abs(top_q[1]) > 1e-9 or abs(top_q[2]) > 1e-9:
@@ -661,7 +656,6 @@ def _scale_subtree_z(model, bodies: list[ET.Element], b: int, sz: float, label: 
 
 def _scale_world_geom(model, el: ET.Element, g: int, k: float, room_map) -> None:
     """A world-level geom (wall) keeps its place relative to the scaled room; boxes stretch."""
-    import mujoco
 
     el.attrib.pop("fromto", None)
     el.set("pos", _fmt(room_map(model.geom_pos[g])))
@@ -694,7 +688,6 @@ def check_variant(xml_text: str, label: str = "variant", base=None) -> SceneLayo
 
 def _overlaps(model, data) -> dict[tuple[str, str], float]:
     """Pairs of top-level bodies whose geoms penetrate deeper than OVERLAP_TOL_M."""
-    import mujoco
 
     owner = {}
     tops = _top_bodies(model)

@@ -30,6 +30,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import multiprocessing as mp
 import os
 import tempfile
 import time
@@ -39,8 +40,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bench.commands.adapt import KEY_METRICS
+import numpy as np
+from tqdm import tqdm
+
+from adapter.motion.roles import roles_for
 from bench.errors import BenchError
+from bench.evaluation.tables import KEY_METRICS
+from bench.pipeline import LoadedClip, adapt_clip, load_clip, load_pair_arg, place_clip
+from bench.spaces.fit_scene import fit_scene, write_pair
+from mjcf_scenes.loader import load_pair, pair_dir
 
 METHODS = ("tps", "affine", "naive")
 FIT_MODES = ("auto", "always", "never")
@@ -113,8 +121,6 @@ def _flavour(path: Path, skeleton=None) -> str:
     if skeleton is None:
         return "BVH"
     try:
-        from adapter.motion.roles import roles_for
-
         preset = roles_for(skeleton).preset
     except Exception:  # noqa: BLE001 - an unknown skeleton is still a BVH
         return "BVH"
@@ -139,7 +145,6 @@ _PAIRS: dict[str, Any] = {}
 
 def _given_pair(arg: str):
     """The --pair scene pair, loaded once per process."""
-    from bench.pipeline import load_pair_arg
 
     if arg not in _PAIRS:
         _PAIRS[arg] = load_pair_arg(arg)
@@ -150,9 +155,6 @@ def _fitted(job: ClipJob, clip) -> tuple[Any, Any, list[str]] | None:
     """(pair, clip, notes) of the clip's fitted scene, or None when ``fit`` does not ask for one.
 
     The pair folder is OUT/pairs/<clip>/ (local.xml, remote.xml, user.bvh, user.labels.csv)."""
-    from bench.pipeline import LoadedClip
-    from bench.spaces.fit_scene import fit_scene, write_pair
-    from mjcf_scenes.loader import load_pair
 
     if job.fit == "never":
         return None
@@ -173,8 +175,6 @@ def _fitted(job: ClipJob, clip) -> tuple[Any, Any, list[str]] | None:
 
 def run_clip(job: ClipJob) -> list[dict[str, Any]]:
     """All rows (one per method) of one clip; never raises: failures become error rows."""
-    from adapter.motion.roles import roles_for
-    from bench.pipeline import adapt_clip, load_clip, place_clip
 
     path = Path(job.path)
     base: dict[str, Any] = {"clip": job.name, "file": path.name, "flavour": _flavour(path),
@@ -261,13 +261,8 @@ def _write_json_atomic(path: Path, data: Any) -> None:
 
 
 def _json_default(o: Any) -> Any:
-    try:
-        import numpy as np
-
-        if isinstance(o, np.generic):
-            return o.item()
-    except ImportError:  # pragma: no cover
-        pass
+    if isinstance(o, np.generic):
+        return o.item()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
@@ -290,7 +285,6 @@ def resolve_pair(pair: str | os.PathLike) -> str:
     """Absolute folder of ``pair`` (a folder with local.xml, else a shipped pair name), checked
     to load, so a bad --pair fails once instead of giving an error row per clip. A folder that
     merely shares a shipped pair's name (e.g. an output folder called ``corridor``) is ignored."""
-    from mjcf_scenes.loader import load_pair, pair_dir
 
     p = Path(pair)
     if not (p / "local.xml").exists():
@@ -335,7 +329,6 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
             results[j.name] = rows
     bar = None
     if progress:
-        from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="clip", desc="corpus",
                    dynamic_ncols=True, mininterval=0.5)
@@ -353,8 +346,6 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
             for j in todo:
                 done(j, clip_fn(j))
         else:
-            import multiprocessing as mp
-
             ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
             # biggest files first: the long clips do not end up alone at the end
             todo.sort(key=lambda j: -Path(j.path).stat().st_size)

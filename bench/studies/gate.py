@@ -22,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from bench.errors import BenchError
+from bench.studies.score import add_scores
+from bench.studies.sweep import SweepError, flatten_metrics, read_results
 from bench.toml_table import read_table
 
 RULE_KEYS = ("min", "max", "allow_nan")
@@ -93,15 +95,11 @@ def load_rows(path: str | Path) -> list[dict[str, Any]]:
             raise GateError(f"{p}: not a readable metrics.json ({e})") from e
         if not isinstance(m.get("avatar"), dict):
             raise GateError(f"{p}: metrics.json has no 'avatar' block")
-        from bench.studies.sweep import flatten_metrics
 
         row = flatten_metrics(m)
         row.update(status="ok", cell_id=p.name, method=m.get("method", ""))
-        from bench.studies.score import add_scores
 
         return add_scores([row])
-    from bench.studies.score import add_scores
-    from bench.studies.sweep import SweepError, read_results
 
     try:
         return add_scores(read_results(p))

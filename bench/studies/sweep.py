@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 import json
 import math
+import multiprocessing as mp
 import os
 import shutil
 import tempfile
@@ -26,10 +28,24 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import mujoco
+import numpy
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pcsv
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from adapter.config import AdapterConfig
+from bench import pipeline
 from bench.errors import BenchError
+from bench.pipeline import adapt_clip
+from bench.spaces.variants import VariantError, VariantSpec, write_pair
+from mjcf_scenes.loader import load_pair, pair_dir
 
 STATUS_OK = "ok"
 STATUS_INVALID = "invalid_variant"
@@ -152,7 +168,6 @@ class SweepSpec:
 
     def cells(self) -> list[Cell]:
         """Every combination clip x method x params x cp count x size x yaw, as cells."""
-        import itertools
 
         names = [k for k, _ in self.params]
         combos = list(itertools.product(*[v for _, v in self.params])) if self.params else [()]
@@ -167,8 +182,6 @@ def resolve_pair(pair: str) -> str:
     p = Path(pair)
     if not (p / "local.xml").exists():
         try:
-            from mjcf_scenes.loader import pair_dir
-
             p = Path(pair_dir(pair))
         except Exception as e:  # noqa: BLE001 - any failure means "not a pair"
             raise SweepError(f"--pair {pair!r}: neither a folder with local.xml nor a shipped "
@@ -187,7 +200,6 @@ def load_clip(clip: str):
     ``default`` is the embedded generated clip (bench.motion_gen.generator) with its labels; a motion file
     with ``CLIP.labels.csv`` beside it loads those labels too (bench.pipeline.load_clip).
     """
-    from bench import pipeline
 
     if clip == "default":
         return pipeline.default_clip()[0]
@@ -203,8 +215,6 @@ def _scratch_dir() -> Path:
 
 def build_pair(cell: Cell):
     """The SpacePair of a cell: the pair's local.xml and its variant as remote.xml."""
-    from bench.spaces.variants import VariantSpec, write_pair
-    from mjcf_scenes.loader import load_pair
 
     spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object,
                        cp_count=cell.cp_count, seat_raise_m=cell.seat_raise_m)
@@ -214,8 +224,6 @@ def build_pair(cell: Cell):
 
 def run_cell(cell: Cell) -> dict[str, Any]:
     """Production cell: variant -> adapt_clip in memory -> flat metrics row."""
-    from adapter.config import AdapterConfig
-    from bench.pipeline import adapt_clip
 
     clip = load_clip(cell.clip)
     pair = build_pair(cell)
@@ -254,15 +262,10 @@ def _value(v: Any) -> Any:
         return v
     if isinstance(v, int | float):
         return float(v)
-    try:
-        import numpy as np
-
-        if isinstance(v, np.generic):
-            return float(v) if not isinstance(v, np.bool_) else bool(v)
-        if isinstance(v, np.ndarray):
-            return json.dumps(v.tolist())
-    except ImportError:  # pragma: no cover
-        pass
+    if isinstance(v, np.generic):
+        return float(v) if not isinstance(v, np.bool_) else bool(v)
+    if isinstance(v, np.ndarray):
+        return json.dumps(v.tolist())
     if isinstance(v, list | tuple):
         return json.dumps(list(v))
     return str(v)
@@ -273,27 +276,19 @@ def _value(v: Any) -> Any:
 @functools.lru_cache(maxsize=1)
 def versions() -> dict[str, str]:
     """Versions stored in every row."""
-    from importlib import metadata
 
-    import numpy
 
     out = {"version_numpy": numpy.__version__}
     try:
         out["version_package"] = metadata.version("avatar-adapt")
     except metadata.PackageNotFoundError:
         out["version_package"] = "unknown"
-    try:
-        import mujoco
-
-        out["version_mujoco"] = mujoco.__version__
-    except ImportError:
-        out["version_mujoco"] = "absent"
+    out["version_mujoco"] = mujoco.__version__
     return out
 
 
 def execute_cell(cell_fn: CellFn, cell: Cell) -> dict[str, Any]:
     """Run one cell, never raising: invalid variants and errors become the row's status."""
-    from bench.spaces.variants import VariantError
 
     t0 = time.perf_counter()
     row = cell.axes()
@@ -359,8 +354,6 @@ def _sort_key(row: dict[str, Any]) -> tuple:
 
 def write_results(out_dir: str | Path, csv: bool = False) -> Path:
     """Rebuild OUT/results.parquet (and .csv) from the cell files; returns the parquet path."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
 
     rows = read_cells(out_dir)
     cols: list[str] = []
@@ -386,7 +379,6 @@ def write_results(out_dir: str | Path, csv: bool = False) -> Path:
     pq.write_table(table, tmp)
     os.replace(tmp, final)
     if csv:
-        import pyarrow.csv as pcsv
 
         tmpc = out / f".results.{os.getpid()}.csv.tmp"
         pcsv.write_csv(table, tmpc)
@@ -400,10 +392,8 @@ def read_results(path: str | Path) -> list[dict[str, Any]]:
     if not p.exists():
         raise SweepError(f"{p}: results file not found")
     if p.suffix == ".csv":
-        import pyarrow.csv as pcsv
 
         return pcsv.read_csv(p).to_pylist()
-    import pyarrow.parquet as pq
 
     try:
         return pq.read_table(p).to_pylist()
@@ -457,7 +447,6 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
 def _bar(total: int, initial: int, progress: bool):
     if not progress:
         return None
-    from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, unit="cell", desc="sweep", dynamic_ncols=True,
                 mininterval=0.5)
@@ -471,7 +460,6 @@ def _run_local(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None, 
             if bar is not None:
                 bar.update(1)
         return
-    import multiprocessing as mp
 
     clips = tuple(sorted({c.clip for c in todo}))
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None

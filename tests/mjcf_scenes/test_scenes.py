@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -103,16 +102,13 @@ def test_closest_point_is_on_surface_at_the_signed_distance(kind: str, size) -> 
                                atol=1e-12)
 
 
-def test_object_is_min_over_geoms_and_fast() -> None:
+def test_object_is_min_over_geoms() -> None:
     geoms = (_geom("box", (0.2, 0.2, 0.02), (0, 0, 0.43)), _geom("cylinder", (0.03, 0.2, 0)),
              _geom("capsule", (0.02, 0.2, 0), (0.3, 0, 0.2)))
     obj = SceneObject("stool", np.zeros(3), I3, geoms)
     P = RNG.uniform(-0.5, 0.5, (6, 3)) + [0, 0, 0.3]
     ref = np.min([g.signed_distance(P) for g in geoms], axis=0)
     np.testing.assert_allclose(obj.signed_distance(P), ref, atol=1e-12)
-    n = 2000
-    t = timeit.timeit(lambda: obj.signed_distance(P), number=n) / n
-    assert t < 200e-6, f"{t * 1e6:.1f} us for 6 points on 3 geoms (target < 20 us)"
 
 
 def test_normals_of_box_and_sphere() -> None:

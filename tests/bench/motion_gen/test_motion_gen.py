@@ -3,8 +3,6 @@ smooth transitions, determinism, both skeletons, the CLI."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -104,14 +102,14 @@ def test_default_clip_feet_planted_and_on_floor(clip):
     assert (h.min(axis=1) < 1e-3).all()
 
 
-def test_default_clip_fast():
+def test_default_clip_length():
+    """The default script gives the > 18 s clip the demo and sweeps use (its generation time is
+    measured by `avatar-bench perf`, not here)."""
     from bench.motion_gen import generator as motion_gen
 
     pair = load_pair(pair_dir("office"))
-    t0 = time.perf_counter()
     m, _ = motion_gen.generate(pair.local, load_script(DEFAULT_SCRIPT))
-    dt = time.perf_counter() - t0
-    assert m.duration > 18.0 and dt < 2.0, dt
+    assert m.duration > 18.0, m.duration
 
 
 def _check_labels_geometry(motion, labels, scene, max_pen=0.015):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 from types import SimpleNamespace
 
 import mujoco
@@ -132,19 +131,18 @@ def test_bad_scene_is_a_bench_error(skel):
         build_avatar_model("<mujoco><worldbody><geom type='box'/>", skel, roles_for(skel))
 
 
-def test_probe_throughput_on_cmu_clip(cmu_dir):
+def test_probe_measures_a_cmu_clip_repeatably(cmu_dir):
+    """Throughput is `avatar-bench perf`'s job; here: shapes, and a reused probe gives the same
+    numbers on a second pass (no state leaks between clips)."""
     from adapter.motion.bvh import read_bvh
     from mjcf_scenes.loader import load_pair, pair_dir
 
     m = read_bvh(cmu_dir / "07_01.bvh").drop_first()
     probe = Probe(load_pair(pair_dir("office")).local, m.skeleton, roles_for(m.skeleton))
-    probe.measure_motion(m)
-    t0 = time.perf_counter()
+    first = probe.measure_motion(m)
     res = probe.measure_motion(m)
-    fps = len(m) / (time.perf_counter() - t0)
-    print(f"probe throughput: {fps:.0f} frames/s ({len(m)} frames, office local)")
-    assert fps > 2000  # target 10k on an idle core; loose bound for shared CI machines
     assert res.joint_pos.shape == (len(m), m.skeleton.n_joints, 3)
+    np.testing.assert_array_equal(first.joint_pos, res.joint_pos)
 
 
 

@@ -23,7 +23,7 @@ def _check_fitted(res, pair_dir, clearance=0.35):
     more than 1 cm inside the fitted furniture, each contact's key body is within 2 cm of its
     surface (median over the contact); joint centres and End Sites clear it too."""
     from adapter.motion.roles import roles_for
-    from bench.evaluation.evaluate import probe_for
+    from bench.probe.cache import probe_for
 
     pair = load_pair(pair_dir)
     scene = pair.local
