@@ -13,7 +13,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-KEY_JOINTS = ("root", "lhand", "rhand", "lfoot", "rfoot")
 _Z = np.array([0.0, 0.0, 1.0])
 
 

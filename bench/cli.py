@@ -15,7 +15,7 @@ from adapter.errors import AdapterError
 from bench.errors import BenchError
 from mjcf_scenes.errors import SceneError
 
-# command name -> module; a module that does not exist yet is left out of the CLI.
+# command name -> module (each defines HELP, add_arguments(parser) and run(args) -> exit code).
 COMMANDS: dict[str, str] = {
     "demo": "bench.commands.demo",
     "adapt": "bench.commands.adapt",
@@ -46,12 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, modname in COMMANDS.items():
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as e:
-            if e.name == modname:
-                continue
-            raise
+        mod = importlib.import_module(modname)
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
@@ -72,7 +67,3 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"avatar-bench {args.command}: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

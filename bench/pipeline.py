@@ -16,7 +16,7 @@ import numpy as np
 from adapter.adapter import Adapter
 from adapter.config import AdapterConfig
 from adapter.motion.resample import resample
-from adapter.motion.roles import roles_for
+from adapter.motion.roles import KEY_JOINTS, roles_for
 from adapter.motion.skeleton import Motion
 from bench.clips.placement import fits_as_is, move_on_floor, place_in_room
 from bench.clips.sanity import ground_motion, inspect_motion
@@ -212,7 +212,7 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     per_frame["adapter_ms"] = timing
     per_frame["closest_object"] = np.array([d.closest_object or "" for d in diags])
     imp = np.stack([d.importance for d in diags])
-    for k, name in enumerate(("root", "lhand", "rhand", "lfoot", "rfoot")):
+    for k, name in enumerate(KEY_JOINTS):
         per_frame[f"importance_{name}"] = imp[:, k]
     per_frame["flags"] = np.array([";".join(d.flags) for d in diags])
     return AdaptResult(avatar, diags, metrics, per_frame)

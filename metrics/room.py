@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjcf_scenes.geometry import polygon_signed_distance
+
 
 def outside_distance(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Distance (m) of each point outside the room polygon, 0 inside or on the boundary.
@@ -12,20 +14,8 @@ def outside_distance(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     is to the nearest wall segment; inside is by the even-odd crossing rule.
     """
     p = np.asarray(xy, dtype=float)
-    poly = np.asarray(polygon, dtype=float)
-    a, b = poly, np.roll(poly, -1, axis=0)
-    ab = b - a
-    flat = p.reshape(-1, 2)
-    x, y = flat[:, :1], flat[:, 1:]
-    dy = np.where(ab[:, 1] == 0, 1e-300, ab[:, 1])
-    crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (x < ab[:, 0] * (y - a[:, 1]) / dy + a[:, 0])
-    out = np.zeros(len(flat))
-    idx = np.nonzero(crosses.sum(axis=1) % 2 == 0)[0]  # outside (or on the boundary)
-    if idx.size:
-        q = flat[idx, None, :]
-        t = np.clip(np.einsum("nkc,kc->nk", q - a, ab) / np.einsum("kc,kc->k", ab, ab), 0, 1)
-        out[idx] = np.linalg.norm(q - (a + t[..., None] * ab), axis=-1).min(axis=1)
-    return out.reshape(p.shape[:-1])
+    d = polygon_signed_distance(p.reshape(-1, 2), polygon)
+    return np.maximum(d, 0.0).reshape(p.shape[:-1])
 
 
 def room_exit(xy: np.ndarray, polygon: np.ndarray, tol: float = 0.01) -> dict[str, float]:

@@ -1,22 +1,28 @@
-"""MJCF scene pairs: rooms with furniture, signed distances, control points (see README.md)."""
+"""MJCF scene pairs: rooms with furniture, signed distances, control points (see README.md).
 
-from mjcf_scenes.autocp import floor_control_points, object_control_points
-from mjcf_scenes.errors import SceneError
-from mjcf_scenes.loader import load_pair, load_scene, pair_dir, points_in_polygon, shipped_pairs
-from mjcf_scenes.scene import Geom, GeomSet, Scene, SceneObject, SpacePair
+The names below load on first use (PEP 562), so ``import mjcf_scenes.geometry`` (the polygon
+toolkit the adapter and the metrics share) never pulls in MuJoCo or trimesh.
+"""
 
-__all__ = [
-    "Geom",
-    "GeomSet",
-    "Scene",
-    "SceneError",
-    "SceneObject",
-    "SpacePair",
-    "floor_control_points",
-    "load_pair",
-    "load_scene",
-    "object_control_points",
-    "pair_dir",
-    "points_in_polygon",
-    "shipped_pairs",
-]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_HOMES = {
+    "floor_control_points": "autocp", "object_control_points": "autocp",
+    "SceneError": "errors",
+    "load_pair": "loader", "load_scene": "loader", "pair_dir": "loader", "shipped_pairs": "loader",
+    "points_in_polygon": "geometry", "polygon_signed_distance": "geometry",
+    "Geom": "scene", "GeomSet": "scene", "Scene": "scene", "SceneObject": "scene",
+    "SpacePair": "scene",
+}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'mjcf_scenes' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"mjcf_scenes.{home}"), name)

@@ -13,6 +13,7 @@ import numpy as np
 
 from mjcf_scenes.autocp import DUPLICATE_TOL, floor_control_points, object_control_points
 from mjcf_scenes.errors import SceneError
+from mjcf_scenes.geometry import points_in_polygon, polygon_area
 from mjcf_scenes.scene import OBJECT_KINDS, ControlPoints, Geom, Scene, SceneObject, SpacePair
 
 PAIRS_DIR = Path(__file__).resolve().parent / "pairs"
@@ -35,26 +36,6 @@ def _kind_from_name(name: str, hint: str | None) -> str:
         if tok in OBJECT_KINDS:
             return tok
     return ""
-
-
-def _polygon_area(poly: np.ndarray) -> float:
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-
-
-def points_in_polygon(xy: np.ndarray, poly: np.ndarray, tol: float = ROOM_TOL) -> np.ndarray:
-    """Boolean (M,): xy points (M, 2) inside or within ``tol`` of the boundary of a polygon."""
-    xy = np.atleast_2d(xy)
-    a, b = poly, np.roll(poly, -1, axis=0)
-    ab = b - a
-    t = np.clip(np.einsum("mki,ki->mk", xy[:, None] - a, ab) / np.einsum("ki,ki->k", ab, ab),
-                0.0, 1.0)
-    near = np.linalg.norm(xy[:, None] - (a + t[..., None] * ab), axis=2).min(axis=1) <= tol
-    x, y = xy[:, 0:1], xy[:, 1:2]
-    cross = (a[:, 1] > y) != (b[:, 1] > y)
-    xint = a[:, 0] + (y - a[:, 1]) * ab[:, 0] / np.where(ab[:, 1] == 0, 1e-300, ab[:, 1])
-    inside = (np.count_nonzero(cross & (x < xint), axis=1) % 2) == 1
-    return inside | near
 
 
 def _rank(points: np.ndarray, tol: float = 1e-3) -> int:
@@ -192,9 +173,9 @@ def load_scene(xml: str | Path) -> Scene:
         k = int(np.argmin(gaps))
         raise SceneError(f"{path}: room corners {k} and {(k + 1) % len(room)} coincide at "
                          f"{np.round(room[k], 4).tolist()}")
-    if abs(_polygon_area(room)) < 1e-6:
+    if abs(polygon_area(room)) < 1e-6:
         raise SceneError(f"{path}: room polygon has zero area")
-    if _polygon_area(room) < 0:  # make CCW, keeping corner 0 first
+    if polygon_area(room) < 0:  # make CCW, keeping corner 0 first
         room = np.concatenate([room[:1], room[1:][::-1]])
 
     control_points: dict[str, ControlPoints] = {}
@@ -202,7 +183,7 @@ def load_scene(xml: str | Path) -> Scene:
     for key, group in cps.items():
         names = tuple(group[k][0] for k in sorted(group))
         pts = np.stack([group[k][1] for k in sorted(group)])
-        inside = points_in_polygon(pts[:, :2], room)
+        inside = points_in_polygon(pts[:, :2], room, tol=ROOM_TOL)
         if not inside.all():
             i = int(np.flatnonzero(~inside)[0])
             raise SceneError(f"{path}: site '{names[i]}' at {np.round(pts[i, :2], 3).tolist()} "

@@ -24,6 +24,7 @@ OVERSIZE: dict[str, int] = {
 OPTIONAL = ("ray", "imageio", "matplotlib", "mujoco.egl", "mujoco.osmesa", "optuna", "mink", "pybvh")
 # Layers, lowest first: a module may import its own layer and the layers below, never above.
 LAYERS: tuple[tuple[str, ...], ...] = (
+    ("mjcf_scenes.geometry",),
     ("metrics",),
     ("mjcf_scenes",),
     ("adapter",),

@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from adapter.errors import MappingError
 from adapter.mapping.tps import Mapping
+from mjcf_scenes.geometry import points_in_polygon, polygon_signed_distance
 
 if TYPE_CHECKING:
     from adapter.mapping.space import SpaceMapping
@@ -46,29 +47,6 @@ def grid_in_polygon(polygon: npt.ArrayLike, step: float) -> np.ndarray:
     X, Y = np.meshgrid(*axes, indexing="ij")
     pts = np.column_stack([X.ravel(), Y.ravel()])
     return pts[points_in_polygon(pts, poly)]
-
-
-def points_in_polygon(pts: npt.ArrayLike, polygon: npt.ArrayLike) -> np.ndarray:
-    """Boolean mask (M,): which xy points lie inside the polygon (K, 2), by ray casting."""
-    pts = np.asarray(pts, dtype=float)[:, :2]
-    poly = np.asarray(polygon, dtype=float)[:, :2]
-    a, b = poly, np.roll(poly, -1, axis=0)
-    x, y = pts[:, 0:1], pts[:, 1:2]
-    crosses = (a[:, 1] > y) != (b[:, 1] > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xint = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    return (crosses & (x < xint)).sum(axis=1) % 2 == 1
-
-
-def polygon_signed_distance(pts: npt.ArrayLike, polygon: npt.ArrayLike) -> np.ndarray:
-    """Signed distance (M,) in m of xy points to a simple polygon's boundary, negative inside."""
-    pts = np.asarray(pts, dtype=float)[:, :2]
-    a = np.asarray(polygon, dtype=float)[:, :2]
-    e = np.roll(a, -1, axis=0) - a  # (K, 2) edges
-    rel = pts[:, None, :] - a[None]  # (M, K, 2)
-    t = np.clip((rel * e).sum(-1) / np.maximum((e * e).sum(-1), 1e-300), 0.0, 1.0)
-    d = np.sqrt(((rel - t[..., None] * e) ** 2).sum(-1)).min(axis=1)
-    return np.where(points_in_polygon(pts, a), -d, d)
 
 
 def grid_in_box(lo: npt.ArrayLike, hi: npt.ArrayLike, step: float) -> np.ndarray:

@@ -58,12 +58,6 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    """Conjugate (inverse of a unit quaternion), wxyz."""
-    q = np.array(q, dtype=float)
-    q[..., 1:] *= -1
-    return q
-
 
 def rotvec_to_mat(v: np.ndarray) -> np.ndarray:
     """exp map: rotation matrices (..., 3, 3) of rotation vectors (..., 3) (Rodrigues)."""

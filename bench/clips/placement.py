@@ -16,6 +16,7 @@ import numpy as np
 from adapter.motion.rotations import quat_mul, yaw_rotation
 from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
+from mjcf_scenes.geometry import polygon_signed_distance
 
 
 @dataclass(frozen=True)
@@ -40,18 +41,6 @@ def move_on_floor(motion: Motion, yaw: float, pivot: np.ndarray, shift: np.ndarr
     rots = motion.rotations.copy()
     rots[:, 0] = quat_mul(qz, rots[:, 0])
     return Motion(motion.skeleton, motion.fps, root, rots, motion.source)
-
-
-def _polygon_inside_distance(poly: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Distance from each point (M, 2) to the polygon boundary, negative outside."""
-    from matplotlib.path import Path as MplPath
-
-    a, b = poly, np.roll(poly, -1, axis=0)
-    ab = b - a
-    t = np.clip(np.einsum("mkd,kd->mk", P[:, None] - a, ab) / np.einsum("kd,kd->k", ab, ab), 0, 1)
-    d = np.linalg.norm(P[:, None] - (a + t[..., None] * ab), axis=2).min(axis=1)
-    inside = MplPath(poly).contains_points(P)
-    return np.where(inside, d, -d)
 
 
 def place_in_room(motion: Motion, scene, min_clearance: float = 0.15, wall_margin: float = 0.3,
@@ -85,7 +74,7 @@ def place_in_room(motion: Motion, scene, min_clearance: float = 0.15, wall_margi
             shift = centre + off * normal
             P = np.column_stack([xy + shift, flat[:, 2]])
             clear = (float(scene.signed_distance(P).min()) if scene.objects else np.inf)
-            wall = float(_polygon_inside_distance(room, rxy + shift).min())
+            wall = float(-polygon_signed_distance(rxy + shift, room).max())
             ok = clear >= min_clearance and wall >= wall_margin
             cand = (ok, -abs(off), clear, yaw, shift, wall)
             if best is None or cand[:2] > best[:2] or (cand[:2] == best[:2] and clear > best[2]):
@@ -109,6 +98,5 @@ def fits_as_is(motion: Motion, scene, min_clearance: float = 0.15, wall_margin: 
     """Whether the clip already lies in the room, clear of furniture (no move needed)."""
     pos = motion.positions()[::stride].reshape(-1, 3)
     clear = float(scene.signed_distance(pos).min()) if scene.objects else np.inf
-    wall = float(_polygon_inside_distance(np.asarray(scene.room, float),
-                                          motion.root_pos[::stride, :2]).min())
+    wall = float(-polygon_signed_distance(motion.root_pos[::stride, :2], scene.room).max())
     return clear >= min_clearance and wall >= wall_margin

@@ -25,6 +25,7 @@ from adapter.motion.asf import read_amc, read_asf
 from adapter.motion.bvh import read_bvh
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, Skeleton, end_site_positions, fk
+from bench.clips import signals
 
 
 @dataclass(frozen=True)
@@ -197,25 +198,6 @@ def _parts(skel: Skeleton) -> tuple[_Parts, str]:
 # helpers on arrays
 
 
-def _runs(mask: np.ndarray, min_len: int = 1) -> list[tuple[int, int]]:
-    """Inclusive (start, end) index runs where ``mask`` is True, at least ``min_len`` long."""
-    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
-    d = np.diff(m.astype(int))
-    starts, ends = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1
-    return [(int(s), int(e)) for s, e in zip(starts, ends, strict=True) if e - s + 1 >= min_len]
-
-
-def _speed(p: np.ndarray, fps: float, span_s: float = 0.05) -> np.ndarray:
-    """Speed (m/s) per frame of positions (F, ..., 3): central difference over +-``span_s``
-    (at least one frame), so capture jitter at 120 fps does not read as motion."""
-    F = p.shape[0]
-    if F < 2:
-        return np.zeros(p.shape[:-1])
-    k = max(1, int(round(span_s * fps)))
-    i = np.arange(F)
-    hi, lo = np.minimum(i + k, F - 1), np.maximum(i - k, 0)
-    dt = ((hi - lo) / fps).reshape((F,) + (1,) * (p.ndim - 2))
-    return np.linalg.norm(p[hi] - p[lo], axis=-1) / dt
 
 
 def _quat_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -239,7 +221,7 @@ def _foot_low(points: np.ndarray, fps: float, max_speed: float
     """Per frame, over a foot's points (F, K, 3): lowest height (F,), lowest height among the
     points slower than ``max_speed`` (F,; +inf when none is), and whether any point is slow."""
     h = points[..., 2]
-    slow = _speed(points, fps) < max_speed  # (F, K)
+    slow = signals.speed(points, fps) < max_speed  # (F, K)
     h_slow = np.where(slow, h, np.inf).min(axis=1)
     return h.min(axis=1), h_slow, slow.any(axis=1)
 
@@ -271,20 +253,6 @@ def _flip_ranges(motion: Motion, cfg: SanityConfig) -> list[tuple[int, int, int,
 # the report
 
 
-def estimate_floor(motion: Motion, cfg: SanityConfig = SanityConfig(),
-                   exclude: np.ndarray | None = None) -> float:
-    """Floor height (m): median over stance phases of each foot's lowest point in that phase.
-
-    A stance phase is a run of frames where some point of the foot (ankle, toe joints, toe tip)
-    moves slower than ``stance_speed``; the minimum height of the slow points within each phase
-    is where that step touched. The median over phases ignores a few steps on a raised or
-    lowered surface. The floor is ``foot_clearance_m`` below that: joint centres and End Sites
-    lie on the bones' centre line, about half a toe's thickness above the ground.
-    ``exclude`` (F,) bool masks frames out (e.g. ones with flipped feet)."""
-    parts, _ = _parts(motion.skeleton)
-    pos, rot = fk(motion.skeleton, motion.root_pos, motion.rotations)
-    return _floor(motion, parts, pos, rot, cfg, exclude)[0]
-
 
 def _floor(motion: Motion, parts: _Parts, pos: np.ndarray, rot: np.ndarray, cfg: SanityConfig,
            exclude: np.ndarray | None) -> tuple[float, int]:
@@ -297,7 +265,7 @@ def _floor(motion: Motion, parts: _Parts, pos: np.ndarray, rot: np.ndarray, cfg:
             _, h_slow, still = _foot_low(pts, motion.fps, speed)
             if exclude is not None:
                 still &= ~exclude
-            lows += [float(h_slow[s:e + 1].min()) for s, e in _runs(still, min_len)]
+            lows += [float(h_slow[s:e + 1].min()) for s, e in signals.runs(still, min_len)]
         if lows:
             break
     if not lows:  # no stance phase found (a jump, a very short clip): lowest foot point overall
@@ -352,7 +320,7 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
 
     finite = np.isfinite(motion.root_pos).all(axis=1) & np.isfinite(motion.rotations).all(
         axis=(1, 2))
-    for s, e in _runs(~finite):
+    for s, e in signals.runs(~finite):
         anomalies.append(Event("nan", "*", s + off, e + off, float(e - s + 1),
                                f"{e - s + 1} frame(s) with NaN/inf values"))
     root_pos, rots = motion.root_pos, motion.rotations
@@ -389,7 +357,7 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
     L = np.linalg.norm(pos[:, 1:] - pos[:, skel.parents[1:]], axis=-1)
     drift = np.abs(L - L0[1:])
     for j in np.nonzero(drift.max(axis=0) > cfg.bone_drift_m)[0]:
-        for s, e in _runs(drift[:, j] > cfg.bone_drift_m):
+        for s, e in signals.runs(drift[:, j] > cfg.bone_drift_m):
             anomalies.append(Event("bone_drift", skel.names[j + 1], s + off, e + off,
                                    float(drift[s:e + 1, j].max()), "bone length changes"))
 
@@ -404,11 +372,11 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
         for side in ("left", "right"):
             k = _signed_knee(pos[:, parts.hips[side]], pos[:, parts.knees[side]],
                              pos[:, parts.feet[side][0]], lateral)
-            for s, e in _runs(k > cfg.knee_flex_max_deg):
+            for s, e in signals.runs(k > cfg.knee_flex_max_deg):
                 anomalies.append(Event("joint_range", skel.names[parts.knees[side]], s + off,
                                        e + off, float(k[s:e + 1].max()),
                                        f"knee flexion up to {k[s:e + 1].max():.0f} deg"))
-            for s, e in _runs(k < -cfg.knee_hyperext_deg):
+            for s, e in signals.runs(k < -cfg.knee_hyperext_deg):
                 anomalies.append(Event("joint_range", skel.names[parts.knees[side]], s + off,
                                        e + off, float(-k[s:e + 1].min()),
                                        f"knee hyperextension {-k[s:e + 1].min():.0f} deg"))
@@ -419,7 +387,7 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
             u, v = el - sh, ha - el
             a = np.degrees(np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1),
                                       np.sum(u * v, axis=-1)))
-            for s, e in _runs(a > cfg.elbow_flex_max_deg):
+            for s, e in signals.runs(a > cfg.elbow_flex_max_deg):
                 anomalies.append(Event("joint_range", skel.names[parts.elbows[side]], s + off,
                                        e + off, float(a[s:e + 1].max()),
                                        f"elbow flexion up to {a[s:e + 1].max():.0f} deg"))
@@ -431,16 +399,16 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
         _, h_slow, _ = _foot_low(pts, fps, cfg.stance_speed)
         h = h_slow - floor  # +inf where no foot point is slow
         name = skel.names[parts.feet[side][0]]
-        for s, e in _runs(h < cfg.floor_tol, min_c):
+        for s, e in signals.runs(h < cfg.floor_tol, min_c):
             contacts.append(Event("foot_floor", name, s + off, e + off,
                                   float(np.median(h[s:e + 1])), "foot point static on the floor"))
-        for s, e in _runs(np.isfinite(h) & (h >= cfg.floor_tol), min_c):
+        for s, e in signals.runs(np.isfinite(h) & (h >= cfg.floor_tol), min_c):
             hm = float(np.median(h[s:e + 1]))
             contacts.append(Event("foot_raised", name, s + off, e + off, hm,
                                   f"lowest static foot point {hm:.2f} m above the floor"))
     for j in parts.hands.values():
-        v = _speed(pos[:, j], fps)
-        for s, e in _runs(v < cfg.hand_still_speed, max(1, int(round(cfg.min_hand_still_s * fps)))):
+        v = signals.speed(pos[:, j], fps)
+        for s, e in signals.runs(v < cfg.hand_still_speed, max(1, int(round(cfg.min_hand_still_s * fps)))):
             hm = float(np.median(pos[s:e + 1, j, 2]) - floor)
             contacts.append(Event("hand_still", skel.names[j], s + off, e + off, hm,
                                   f"hand still at {hm:.2f} m"))
@@ -448,9 +416,9 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
     rest_feet = _foot_points(skel, parts, rest_pos[None], rest_rot[None])
     standing = float(rest_pos[parts.root, 2] - min(v[..., 2].min() for v in rest_feet.values()))
     pelvis_h = pos[:, parts.root, 2] - floor
-    low = (pelvis_h < cfg.sit_height_ratio * standing) & (_speed(pos[:, parts.root], fps)
+    low = (pelvis_h < cfg.sit_height_ratio * standing) & (signals.speed(pos[:, parts.root], fps)
                                                           < cfg.sit_speed)
-    for s, e in _runs(low, max(1, int(round(cfg.min_sit_s * fps)))):
+    for s, e in signals.runs(low, max(1, int(round(cfg.min_sit_s * fps)))):
         hm = float(pelvis_h[s:e + 1].min())
         contacts.append(Event("sitting", skel.names[parts.root], s + off, e + off, hm,
                               f"pelvis low and static, lowest {hm:.2f} m above floor"))

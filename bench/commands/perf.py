@@ -1,4 +1,4 @@
-"""``avatar-bench perf`` (also ``python -m bench.commands.perf``): where the time goes, measured.
+"""``avatar-bench perf``: where the time goes, measured.
 
 Benchmarks, not timed tests: per-frame adapter latency (median, p99, per stage, solver iterations)
 against the lower bound measured in the same run, on a CMU walk and on the generated office
@@ -166,13 +166,3 @@ def run(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(out, indent=2))
         print(f"\nwrote {args.json}")
     return 0
-
-
-def main() -> int:
-    p = argparse.ArgumentParser(prog="python -m bench.commands.perf", description=HELP)
-    add_arguments(p)
-    return run(p.parse_args())
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

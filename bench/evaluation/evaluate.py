@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 import metrics as M
+from adapter.motion.roles import KEY_JOINTS
 from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
 from bench.probe.cache import probe_for
@@ -43,7 +44,6 @@ from bench.probe.residual import root_residual
 if TYPE_CHECKING:
     from adapter.motion.roles import Roles
 
-KEY_NAMES = ("root", "lhand", "rhand", "lfoot", "rfoot")
 @dataclass(frozen=True, eq=False)
 class EvalResult:
     """``summary`` {"avatar": {...}, "user": {...}} of floats; ``per_frame`` 1-D arrays (F,)
@@ -64,16 +64,16 @@ def label_matrix(labels: Any, n_frames: int) -> np.ndarray:
     arr: Any = None
     if hasattr(labels, "contacts"):
         arr = labels.contacts
-    elif isinstance(labels, dict) and all(k in labels for k in KEY_NAMES):
-        arr = np.stack([np.asarray(labels[k], dtype=object) for k in KEY_NAMES], axis=1)
-    elif all(hasattr(labels, k) for k in KEY_NAMES):
-        arr = np.stack([np.asarray(getattr(labels, k), dtype=object) for k in KEY_NAMES], axis=1)
+    elif isinstance(labels, dict) and all(k in labels for k in KEY_JOINTS):
+        arr = np.stack([np.asarray(labels[k], dtype=object) for k in KEY_JOINTS], axis=1)
+    elif all(hasattr(labels, k) for k in KEY_JOINTS):
+        arr = np.stack([np.asarray(getattr(labels, k), dtype=object) for k in KEY_JOINTS], axis=1)
     else:
         arr = labels
     out = np.asarray(arr, dtype=object)
     if out.shape != (n_frames, 5):
         raise BenchError(f"labels: expected {n_frames} frames x 5 key joints "
-                         f"({', '.join(KEY_NAMES)}), got shape {out.shape}")
+                         f"({', '.join(KEY_JOINTS)}), got shape {out.shape}")
     return np.where(out == None, "", out).astype(str)  # noqa: E711 (elementwise)
 
 
@@ -188,7 +188,7 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
         "user_pen_furniture_m": ur.furniture_depth, "avatar_pen_furniture_m": ar.furniture_depth,
         "user_lowest_m": ur.lowest, "avatar_lowest_m": ar.lowest,
     }
-    for k, name in enumerate(KEY_NAMES):
+    for k, name in enumerate(KEY_JOINTS):
         per_frame[f"user_contact_{name}"] = _names_of(user_ref[:, k], lnames)
         per_frame[f"avatar_contact_{name}"] = _names_of(avatar_geo[:, k], rnames)
         near = ar.key_dist[:, k].min(axis=1) if len(rnames) else np.full(F, ar.distmax)

@@ -38,7 +38,7 @@ from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, Skeleton, fk
 from bench.errors import BenchError
 from bench.motion_gen.labels import CONTACT_TOL, PELVIS_SEAT_CLEARANCE, Labels
-from bench.motion_gen.path import plan_path, polygon_distance, smooth_polyline
+from bench.motion_gen.path import plan_path, smooth_polyline
 from bench.motion_gen.pose import Poser, PoseTargets, rig_for
 from bench.motion_gen.skeletons import (
     ANKLE_HEIGHT,
@@ -50,6 +50,7 @@ from bench.motion_gen.skeletons import (
     cmu_skeleton,
 )
 from bench.probe.cache import probe_for
+from mjcf_scenes.geometry import polygon_signed_distance
 from mjcf_scenes.loader import load_pair, pair_dir
 
 ACTIONS = ("walk", "run", "turn", "sit", "stand", "touch", "lean", "foot_on_seat", "idle")
@@ -447,13 +448,13 @@ class _Builder:
         path = np.array(pts)
         xy_s, _ = smooth_polyline(path)
         for name, fp in self.footprints.items():
-            d = polygon_distance(fp, xy_s)
+            d = polygon_signed_distance(xy_s, fp)
             if d.min() < self.cfg.body_radius:
                 j = int(d.argmin())
                 raise BenchError(f"{what}: the path passes {max(d[j], 0):.2f} m from {name!r} "
                                  f"at {np.round(xy_s[j], 2).tolist()} (< body radius "
                                  f"{self.cfg.body_radius} m)")
-        if self.room is not None and (polygon_distance(self.room, xy_s) > -0.15).any():
+        if self.room is not None and (polygon_signed_distance(xy_s, self.room) > -0.15).any():
             raise BenchError(f"{what}: the path leaves the room (or comes within 0.15 m of a wall)")
         tang0 = np.arctan2(*(xy_s[min(20, len(xy_s) - 1)] - xy_s[0])[::-1])
         if len(xy_s) > 1 and abs(_wrap(tang0 - st.heading)) > 0.7:
@@ -566,7 +567,7 @@ class _Builder:
             nrm = np.array([e[1], -e[0]]) / ln
             cand = p + nrm * self.cfg.table_stand_dist
             score = float(np.linalg.norm(cand - st.xy))
-            others = [polygon_distance(f, cand[None])[0] for n, f in self.footprints.items()
+            others = [polygon_signed_distance(cand, f)[0] for n, f in self.footprints.items()
                       if n != obj.name]
             if others and min(others) < 0.45:
                 continue
@@ -674,7 +675,7 @@ def entrance(scene: Any) -> tuple[np.ndarray, float]:
         e = b - a
         nrm = np.array([-e[1], e[0]]) / np.linalg.norm(e)  # inward for a CCW room
         p = (a + b) / 2 + nrm * 0.45
-        free = min([polygon_distance(f, p[None])[0] for f in fps_] or [9.0])
+        free = min([polygon_signed_distance(p, f)[0] for f in fps_] or [9.0])
         if best is None or free > best[0] + 0.3:
             best = (free, p, float(np.arctan2(nrm[1], nrm[0])))
     return best[1], best[2]

@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from adapter.motion.roles import KEY_JOINTS
 from bench.errors import BenchError
 
-KEY_JOINTS = ("root", "lhand", "rhand", "lfoot", "rfoot")
 COLUMNS = ("frame", "time", "action") + KEY_JOINTS
 CONTACT_TOL = 0.02  # m
 PELVIS_SEAT_CLEARANCE = 0.135  # m (pelvis capsule 0.08 + hip joint drop 0.05 + 5 mm)

@@ -11,20 +11,7 @@ import heapq
 import numpy as np
 
 from bench.errors import BenchError
-
-
-def polygon_distance(poly: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Signed 2-D distance (M,) of points P (M, 2) to a convex CCW polygon (negative inside)."""
-    P = np.atleast_2d(P)
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    e = b - a  # (K, 2)
-    w = P[:, None, :] - a[None]  # (M, K, 2)
-    t = np.clip(np.sum(w * e, axis=-1) / np.sum(e * e, axis=-1), 0, 1)
-    d = np.linalg.norm(w - t[..., None] * e, axis=-1).min(axis=1)
-    cross = e[None, :, 0] * w[..., 1] - e[None, :, 1] * w[..., 0]
-    inside = np.all(cross >= 0, axis=1)
-    return np.where(inside, -d, d)
+from mjcf_scenes.geometry import polygon_signed_distance
 
 
 def inflate(poly: np.ndarray, r: float) -> np.ndarray:
@@ -65,11 +52,6 @@ def segment_hits(p: np.ndarray, q: np.ndarray, poly: np.ndarray, eps: float = 1e
     return t1 - t0 > eps
 
 
-def point_in_polygon(poly: np.ndarray, p: np.ndarray) -> bool:
-    """Strictly inside a convex CCW polygon."""
-    return bool(polygon_distance(poly, p[None])[0] < 0)
-
-
 def plan_path(start: np.ndarray, goal: np.ndarray, footprints: list[np.ndarray], r: float,
               room: np.ndarray | None, what: str, r_min: float = 0.15) -> np.ndarray:
     """Shortest polyline (N, 2) from start to goal around footprints grown by ``r`` (m).
@@ -80,7 +62,7 @@ def plan_path(start: np.ndarray, goal: np.ndarray, footprints: list[np.ndarray],
     """
     obs = []
     for fp in footprints:
-        d = float(polygon_distance(fp, np.stack([start, goal])).min())
+        d = float(polygon_signed_distance(np.stack([start, goal]), fp).min())
         ri = min(r, d - 0.02)
         if ri < r_min:
             raise BenchError(f"{what}: {np.round(start, 2).tolist()} or "
@@ -90,9 +72,9 @@ def plan_path(start: np.ndarray, goal: np.ndarray, footprints: list[np.ndarray],
     nodes = [np.asarray(start, float), np.asarray(goal, float)]
     for o in obs:
         for v in inflate(o, 1e-3):
-            if any(point_in_polygon(o2, v) for o2 in obs):
+            if any(polygon_signed_distance(v, o2)[0] < 0 for o2 in obs):
                 continue
-            if room is not None and polygon_distance(room, v[None])[0] > 0:
+            if room is not None and polygon_signed_distance(v, room)[0] > 0:
                 continue
             nodes.append(v)
     n = len(nodes)

@@ -5,14 +5,12 @@ numba compilation/cache load) and returns a dict of timings in milliseconds. The
 measured in the same run on the same frames: user FK, the F_P and F_O mappings of the key joints
 and the signed distances the adapter needs (local body points, remote tips), with no
 optimisation: what any implementation of Sections 5-8 has to pay per frame with these mappings
-and scenes. ``python -m bench.perf.adapter_latency [clip.bvh] [pair]`` prints the table.
+and scenes. ``avatar-bench perf`` prints the table.
 """
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,11 +18,9 @@ import numpy as np
 from adapter.adapter import STAGES, Adapter
 from adapter.config import AdapterConfig
 from adapter.kinematics import fk_into, quats_to_mats
-from adapter.motion.bvh import read_bvh
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion
 from adapter.targets import signed_distances
-from mjcf_scenes.loader import load_pair, pair_dir
 
 
 def _lower_bound_ms(ad: Adapter, motion: Motion, frames: np.ndarray) -> np.ndarray:
@@ -104,19 +100,3 @@ def format_perf(res: dict[str, Any]) -> str:
                     for s in res["iterations_median"])
     lines.append(f"  LM iterations median: {its}")
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m bench.perf.adapter_latency [clip.bvh] [pair-name]`` (defaults: CMU 07_01, office)."""
-
-
-    argv = sys.argv[1:] if argv is None else argv
-    default = Path(__file__).resolve().parents[3] / "shared/mocap/cmu/07_01.bvh"
-    clip = Path(argv[0]) if argv else default
-    pair = load_pair(pair_dir(argv[1] if len(argv) > 1 else "office"))
-    run_perf(read_bvh(clip).drop_first(), pair)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,6 +1,6 @@
 """Timing of the environment mappings: fit once, then F_P on 1 point and F_O on 5 points per frame.
 
-Run: ``python -m bench.perf.mapping_timing`` (prints one line per control-point count). The per-frame
+Reported by ``avatar-bench perf`` (one line per control-point count). The per-frame
 adapter evaluates F_P on the root (and its reference point) and F_O on the 5 key joints, so these
 two calls are its mapping cost per frame.
 """
@@ -63,17 +63,3 @@ def bench_mapping(sizes: tuple[int, ...] = SIZES, seed: int = 0) -> dict[str, di
             "object_jacobian_5pt_us": per_call_us(lambda o=obj, P=P5: o.jacobian(P)),
         }
     return out
-
-
-def main() -> None:
-    res = bench_mapping()
-    print(f"{'N':>4} {'fit F_P ms':>11} {'fit F_O ms':>11} {'F_P 1pt us':>11} "
-          f"{'F_O 5pt us':>11} {'J_O 5pt us':>11}")
-    for r in res.values():
-        print(f"{int(r['n_control']):>4} {r['fit_floor_ms']:>11.3f} {r['fit_object_ms']:>11.3f} "
-              f"{r['floor_1pt_us']:>11.1f} {r['object_5pt_us']:>11.1f} "
-              f"{r['object_jacobian_5pt_us']:>11.1f}")
-
-
-if __name__ == "__main__":
-    main()

@@ -111,11 +111,3 @@ def top_view(motion: Motion, scene: Any, path: str | Path) -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return Path(path)
-
-
-if __name__ == "__main__":
-    from bench.motion_gen.generator import default_clip
-
-    m, lab, pair = default_clip()
-    print(contact_sheet(m, pair.local, "/tmp/gen_contact_sheet.png", lab, n=12))
-    print(top_view(m, pair.local, "/tmp/gen_top_view.png"))

@@ -28,14 +28,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from adapter.motion.bvh import write_bvh
-from adapter.motion.roles import roles_for
+from adapter.motion.roles import KEY_JOINTS, roles_for
 from adapter.motion.skeleton import Motion, end_site_positions, fk
 from bench.clips.sanity import load_clip
+from bench.clips.signals import runs, smoothed_speed
 from bench.errors import BenchError
-from bench.motion_gen.labels import KEY_JOINTS, Labels
+from bench.motion_gen.labels import Labels
 from bench.probe.avatar_model import BodyShape, _bone_radii, _foot_geoms, _hand_tip
 from bench.spaces.variants import make_variant
 
@@ -142,7 +142,7 @@ class FitResult:
         """Per-frame labels: contacts from the fit; action sit/step_up/touch/walk/idle."""
         F = len(self.motion)
         cont = [["", "", "", "", ""] for _ in range(F)]
-        act = np.where(_speed(self.motion.root_pos[:, None], self.motion.fps)[:, 0] > 0.3,
+        act = np.where(smoothed_speed(self.motion.root_pos[:, None], self.motion.fps)[:, 0] > 0.3,
                        "walk", "idle").astype(object)
         names = {"seat": "sit", "foot": "step_up", "hand": "touch"}
         for c in self.contacts:
@@ -159,17 +159,6 @@ class FitResult:
 # ----------------------------------------------------------------------------------------------
 
 
-def _speed(p: np.ndarray, fps: float) -> np.ndarray:
-    """Speed (m/s) of points (F, K, 3), positions smoothed with a 2-frame-sigma Gaussian."""
-    ps = gaussian_filter1d(p, 2.0, axis=0, mode="nearest") if len(p) > 4 else p
-    return np.linalg.norm(np.gradient(ps, axis=0), axis=-1) * fps
-
-
-def _runs(mask: np.ndarray, min_len: int) -> list[tuple[int, int]]:
-    """Inclusive (start, end) of runs of True at least ``min_len`` long."""
-    d = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
-    s, e = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
-    return [(int(a), int(b)) for a, b in zip(s, e, strict=True) if b - a + 1 >= min_len]
 
 
 def _chain(skel: Any, top: int, bottom: int) -> list[int]:
@@ -261,9 +250,9 @@ def _stances(body: _Body, cfg: FitConfig) -> list[tuple[int, int, int, float, np
     fps = body.motion.fps
     out = []
     for s, pts in enumerate(body.feet):
-        v = _speed(pts, fps)
+        v = smoothed_speed(pts, fps)
         slow = v < cfg.stance_speed
-        for a, b in _runs(slow.any(axis=1), max(1, int(round(cfg.min_stance_s * fps)))):
+        for a, b in runs(slow.any(axis=1), max(1, int(round(cfg.min_stance_s * fps)))):
             seg, sl = pts[a:b + 1], slow[a:b + 1]
             h = np.where(sl, seg[..., 2], np.inf).min()
             out.append((s, a, b, float(h), seg[sl][:, :2]))
@@ -517,8 +506,8 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
     # hands at rest on a surface
     for s in (0, 1):
         hp = body.pos[:, r.hand[s]]
-        v = _speed(hp[:, None], fps)[:, 0]
-        for a, b in _runs(v < cfg.hand_speed, max(1, int(round(cfg.min_hand_s * fps)))):
+        v = smoothed_speed(hp[:, None], fps)[:, 0]
+        for a, b in runs(v < cfg.hand_speed, max(1, int(round(cfg.min_hand_s * fps)))):
             z = float(np.median(hp[a:b + 1, 2]))
             # a hand resting on a surface is ahead of the pelvis (forward = left x up) or far
             # to its side; a hanging arm is neither
@@ -537,9 +526,9 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                                                            (motion.skeleton.n_joints, 1)))
     standing = float(rest_pos[r.root, 2] - rest_pos[list(r.foot), 2].min() + 0.08)
     pz = body.pos[:, r.root, 2]
-    low = (pz < cfg.sit_ratio * standing) & (_speed(body.pos[:, [r.root]], fps)[:, 0]
+    low = (pz < cfg.sit_ratio * standing) & (smoothed_speed(body.pos[:, [r.root]], fps)[:, 0]
                                              < cfg.sit_speed)
-    for a, b in _runs(low, max(1, int(round(cfg.min_sit_s * fps)))):
+    for a, b in runs(low, max(1, int(round(cfg.min_sit_s * fps)))):
         contacts.append(Contact("seat", "root", a, b, float(np.median(pz[a:b + 1])),
                                 body.pos[a:b + 1, r.root, :2]))
 

@@ -42,7 +42,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from adapter.motion.rotations import quat_mul
 from bench.errors import BenchError
+from mjcf_scenes.geometry import polygon_centroid, polygon_signed_distance
 
 FLOOR_CP_ATTACH_M = 0.15  # a cp.floor site this close to an object footprint belongs to it
 OVERLAP_TOL_M = 0.005  # penetration between two objects beyond this makes a variant invalid
@@ -82,45 +84,6 @@ def _rz(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def polygon_centroid(poly: np.ndarray) -> np.ndarray:
-    """Area centroid (2,) of a simple polygon (K,2); the vertex mean if it is degenerate."""
-    x, y = poly[:, 0], poly[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    a = cross.sum() / 2.0
-    if abs(a) < 1e-12:
-        return poly.mean(axis=0)
-    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * a)
-
-
-def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
-
-
-def polygon_signed_distance(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Signed xy distance (M,) of points (M,2) to a simple polygon (K,2): negative inside."""
-    pts = np.atleast_2d(pts)
-    d = np.full(len(pts), np.inf)
-    inside = np.zeros(len(pts), dtype=bool)
-    k = len(poly)
-    for i in range(k):
-        a, b = poly[i], poly[(i + 1) % k]
-        d = np.minimum(d, _seg_dist(pts, a, b))
-        cond = (a[1] > pts[:, 1]) != (b[1] > pts[:, 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xint = a[0] + (pts[:, 1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
-        inside ^= cond & (pts[:, 0] < xint)
-    return np.where(inside, -d, d)
 
 
 def _convex_hull(pts: np.ndarray) -> np.ndarray:
@@ -343,7 +306,7 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
         newp[2] = fz + (p[2] - fz) * sz
         q = model.body_quat[b].copy()
         if name in chosen and spec.yaw_deg:
-            q = _quat_mul(yaw_q, q)
+            q = quat_mul(yaw_q, q)
         for a in ("euler", "axisangle", "xyaxes", "zaxis", "quat"):
             el.attrib.pop(a, None)
         el.set("pos", _fmt(newp))
@@ -521,7 +484,7 @@ def _cut(room: np.ndarray, cut: tuple[int, float], label: str) -> tuple[np.ndarr
 def _floor_cp(p, lay: SceneLayout, obj_map, room_map, spec: VariantSpec, cut_mid) -> np.ndarray:
     best, bd = None, FLOOR_CP_ATTACH_M
     for name in lay.objects:
-        d = float(polygon_signed_distance(lay.footprints[name], p[None, :2])[0])
+        d = float(polygon_signed_distance(p[None, :2], lay.footprints[name])[0])
         if d <= bd:
             best, bd = name, d
     if best is not None:
@@ -676,7 +639,7 @@ def check_variant(xml_text: str, label: str = "variant", base=None) -> SceneLayo
     model, data = _compile(xml_text, label)
     lay = layout(model, data)
     for name in lay.objects:
-        d = polygon_signed_distance(lay.room, lay.footprints[name])
+        d = polygon_signed_distance(lay.footprints[name], lay.room)
         if d.max() > OUTSIDE_TOL_M:
             raise VariantError(f"{label}: object {name!r} is {d.max():.3f} m outside the room")
     known = _overlaps(*base[:2]) if base is not None else set()

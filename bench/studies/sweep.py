@@ -27,7 +27,7 @@ import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -541,8 +541,3 @@ def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None,
             ray.shutdown()
         if temp is not None:
             shutil.rmtree(temp, ignore_errors=True)
-
-
-def spec_dict(spec: SweepSpec) -> dict[str, Any]:
-    """JSON-able form of a spec (stored as OUT/sweep.json for the record)."""
-    return asdict(spec)

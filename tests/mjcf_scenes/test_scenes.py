@@ -10,7 +10,8 @@ from scipy.interpolate import RBFInterpolator
 from scipy.spatial.transform import Rotation
 
 from mjcf_scenes.errors import SceneError
-from mjcf_scenes.loader import load_pair, load_scene, pair_dir, points_in_polygon, shipped_pairs
+from mjcf_scenes.geometry import points_in_polygon
+from mjcf_scenes.loader import ROOM_TOL, load_pair, load_scene, pair_dir, shipped_pairs
 from mjcf_scenes.scene import Geom, SceneObject
 
 I3 = np.eye(3)
@@ -166,7 +167,7 @@ def test_shipped_furniture_inside_rooms_and_apart(name: str) -> None:
     for scene in (pair.local, pair.remote):
         objs = list(scene.objects.values())
         for o in objs:
-            assert points_in_polygon(o.footprint(), scene.room).all(), (scene.path, o.name)
+            assert points_in_polygon(o.footprint(), scene.room, tol=ROOM_TOL).all(), (scene.path, o.name)
         # no two pieces touch: >= 0.3 m between footprints (convex: attained at a vertex)
         for a in objs:
             for b in objs:
@@ -231,7 +232,7 @@ def test_floor_tps_keeps_the_room_inside_the_remote_walls(name: str, max_outside
     c = (np.arange(60) + 0.5) / 60  # cell centres of a 60 x 60 grid
     g = np.stack(np.meshgrid(lo[0] + c * (hi[0] - lo[0]), lo[1] + c * (hi[1] - lo[1])),
                  axis=-1).reshape(-1, 2)
-    g = g[points_in_polygon(g, pair.local.room)]
+    g = g[points_in_polygon(g, pair.local.room, tol=ROOM_TOL)]
     outside = ~points_in_polygon(f(g), pair.remote.room, tol=0.01)
     assert outside.mean() < max_outside
 
