@@ -173,6 +173,11 @@ class Probe:
         return self._run(self.avatar.qpos_of(motion.root_pos, motion.rotations))
 
     def _run(self, Q: np.ndarray) -> ProbeResult:
+        bad = ~np.isfinite(Q).all(axis=1)
+        if bad.any():  # MuJoCo's collision code segfaults on NaN geom poses: refuse them
+            first = np.flatnonzero(bad)
+            raise BenchError(f"probe: {len(first)} pose(s) with NaN/inf values, first at frame "
+                             f"{int(first[0])} (hold or drop bad frames before probing)")
         F, J, G, n_obj = Q.shape[0], self.skeleton.n_joints, self._G, self.n_objects
         cfg = self.config
         lowest = np.empty(F)

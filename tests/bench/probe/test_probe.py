@@ -212,3 +212,76 @@ def test_root_residual_known_answers(skel):
     res = root_residual(probe, Motion(skel, fps, stand, identity(skel, F)))
     assert res.summary()["root_force_p95"] < 1e-6  # both feet on the floor carry the weight
     assert res.summary()["root_torque_median"] < 1e-6
+
+
+def _brute_lowest(model, data, geom_ids) -> np.ndarray:
+    """Lowest world z (G,) of each avatar geom from its corners / end points (no |R| formula)."""
+    out = np.empty(len(geom_ids))
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    for i, g in enumerate(geom_ids):
+        p, R, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
+        t = model.geom_type[g]
+        if t == mujoco.mjtGeom.mjGEOM_BOX:
+            out[i] = (p + (signs * size) @ R.T)[:, 2].min()
+        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            ends = p + np.outer([-1.0, 1.0], size[1] * R[:, 2])
+            out[i] = ends[:, 2].min() - size[0]
+        else:  # sphere
+            out[i] = p[2] - size[0]
+    return out
+
+
+def test_rotated_body_lowest_points_and_soles_match_the_geometry(skel):
+    """Tilted, twisted poses sunk into the floor: the probe's lowest point and key heights equal
+    the geom corners' (a transposed rotation would not), and the floor depth from MuJoCo's
+    contacts equals minus the lowest point."""
+    roles = roles_for(skel)
+    probe = Probe(scene(), skel, roles)
+    rng = np.random.default_rng(4)
+    F = 12
+    rot = rotvec_to_quat(rng.normal(scale=0.5, size=(F, skel.n_joints, 3)))
+    rot[:, 0] = rotvec_to_quat(rng.normal(scale=0.8, size=(F, 3)))  # the whole body tilted
+    root = np.tile([0.0, 0.0, 2.0], (F, 1))
+    above = probe.measure_motion(Motion(skel, 30.0, root, rot)).lowest
+    sink = rng.uniform(0.005, 0.1, size=F)
+    root[:, 2] -= above + sink  # a translation: the lowest point ends sink below the floor
+    res = probe.measure_motion(Motion(skel, 30.0, root, rot))
+    np.testing.assert_allclose(res.lowest, -sink, atol=1e-9)
+    m, d, gids = probe.model, probe.data, probe.avatar.geom_ids
+    key = probe.avatar.geom_key
+    fg = probe.avatar.foot_geoms
+    for t in range(F):
+        d.qpos[:] = 0
+        d.qpos[probe.avatar.qpos_adr:probe.avatar.qpos_adr + 3 + 4 * skel.n_joints] = \
+            probe.avatar.qpos_of(root[t], rot[t])
+        mujoco.mj_kinematics(m, d)
+        low = _brute_lowest(m, d, gids)
+        assert res.lowest[t] == pytest.approx(low.min(), abs=1e-9)
+        for k in range(5):
+            assert res.key_height[t, k] == pytest.approx(low[key == k].min(), abs=1e-9)
+        assert res.floor_depth[t] == pytest.approx(-low.min(), abs=1e-6)
+        # sole points: heel end of the main foot box, toe end of the toe box (box frame x)
+        for i, (g, sgn) in enumerate([(fg[0, 0], -1), (fg[0, 1], 1), (fg[1, 0], -1),
+                                      (fg[1, 1], 1)]):
+            gg = gids[g]
+            R, size = d.geom_xmat[gg].reshape(3, 3), m.geom_size[gg]
+            want = d.geom_xpos[gg] + R @ np.array([sgn * size[0], 0.0, -size[2]])
+            np.testing.assert_allclose(res.foot_points[t, i], want, atol=1e-9)
+
+
+@pytest.mark.parametrize("bad", ["rotation", "root"])
+def test_probe_refuses_non_finite_poses(skel, bad):
+    """NaN geom poses crash MuJoCo's collision code (segfault): the probe raises instead."""
+    probe = Probe(scene(), skel, roles_for(skel))
+    F = 6
+    root = np.tile([0.0, 0.0, SOLE_BELOW_ROOT], (F, 1))
+    rot = identity(skel, F)
+    if bad == "rotation":
+        rot[4, 2, 1] = np.nan
+    else:
+        root[4, 0] = np.inf
+    with pytest.raises(BenchError, match="frame 4"):
+        probe.measure_motion(Motion(skel, 30.0, root, rot))
+    with pytest.raises(BenchError, match="NaN/inf"):
+        probe.measure(root[4], rot[4])
+    assert probe.measure_motion(Motion(skel, 30.0, root[:4], rot[:4])).n_frames == 4
