@@ -320,16 +320,23 @@ def finished_ids(out_dir: str | Path) -> set[str]:
 
 
 def write_cell(out_dir: str | Path, row: dict[str, Any]) -> Path:
-    """Persist one row atomically: temp file in the same folder, fsync, os.replace."""
+    """Persist one row atomically: temp file in the same folder, fsync, os.replace.
+
+    A write that fails midway leaves the previous cell file (if any) untouched and removes its
+    temp file; the error propagates."""
     d = cells_dir(out_dir)
     d.mkdir(parents=True, exist_ok=True)
     final = d / f"{row['cell_id']}.json"
     fd, tmp = tempfile.mkstemp(prefix=f".{row['cell_id']}.", suffix=".tmp", dir=d)
-    with os.fdopen(fd, "w") as f:
-        json.dump(row, f, sort_keys=True, allow_nan=True)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, final)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(row, f, sort_keys=True, allow_nan=True)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, final)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)  # our own half-written temp file, never the cell
+        raise
     return final
 
 

@@ -303,3 +303,34 @@ def test_ray_rows_persist_as_they_arrive_and_a_lost_task_is_one_error(tmp_path: 
     finally:
         ray.shutdown()
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_a_cell_write_failing_midway_leaves_no_partial_cell(tmp_path: Path, monkeypatch) -> None:
+    """write_cell goes through a temp file, fsync and os.replace: a crash mid-write leaves the
+    previous cell file intact, no temp file, and the cell is not counted as finished."""
+    from bench.studies import sweep
+
+    out = tmp_path / "sweep"
+    old = {"cell_id": "c1", "status": "ok", "x": 1.0}
+    replaced, synced = [], []
+    real_replace, real_fsync = os.replace, os.fsync
+    monkeypatch.setattr(sweep.os, "replace", lambda a, b: (replaced.append((a, b)),
+                                                           real_replace(a, b))[1])
+    monkeypatch.setattr(sweep.os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd))[1])
+    final = sweep.write_cell(out, old)
+    assert json.loads(final.read_text()) == old
+    assert len(replaced) == 1 and Path(replaced[0][1]) == final and len(synced) == 1
+    assert Path(replaced[0][0]).parent == final.parent and Path(replaced[0][0]) != final
+
+    def half_dump(obj, f, **kw):
+        f.write(json.dumps(obj)[:10])  # half a row reaches the file, then the disk fails
+        raise OSError("disk full")
+
+    monkeypatch.setattr(sweep.json, "dump", half_dump)
+    with pytest.raises(OSError, match="disk full"):
+        sweep.write_cell(out, {"cell_id": "c1", "status": "ok", "x": 2.0})
+    with pytest.raises(OSError, match="disk full"):
+        sweep.write_cell(out, {"cell_id": "c2", "status": "ok", "x": 3.0})
+    assert json.loads(final.read_text()) == old  # the previous complete cell is untouched
+    assert sorted(p.name for p in sweep.cells_dir(out).iterdir()) == ["c1.json"]
+    assert sweep.finished_ids(out) == {"c1"} and len(replaced) == 1
