@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import metrics as M
+from metrics.penetration import DEEP_M
 
 
 def sliding_feet(speed: float, fps: float, seconds: float = 1.0, height: float = 0.01,
@@ -163,3 +164,26 @@ def test_room_exit_distance():
     np.testing.assert_allclose(M.outside_distance(pts, room), [0, 1, np.sqrt(2), 0, 0.5])
     xy = np.array([[[1, 1], [4.005, 1]], [[2, 2], [4.3, 2]]])
     assert M.room_exit(xy, room) == {"frames": 1.0, "max_m": pytest.approx(0.3)}
+
+
+def test_documented_bounds_are_exact():
+    """Values exactly on each documented threshold fall on the documented side of it."""
+    deep = DEEP_M
+    # "more than deep" collides, "nothing deeper than deep" for the user is still clean
+    assert M.locomotion_collision_frames(np.array([deep, deep, 2 * deep]),
+                                         np.array([0.0, 0.0, deep])) == 1
+    assert M.locomotion_collision_frames(np.array([np.nextafter(deep, 1.0)]),
+                                         np.array([np.nextafter(deep, 0.0)])) == 1
+    assert M.locomotion_collision_frames(np.array([2 * deep]),
+                                         np.array([np.nextafter(deep, 1.0)])) == 0
+    p = M.furniture_penetration(np.array([deep, np.nextafter(deep, 1.0)]))
+    assert p["frac_deep"] == 0.5  # d > deep only
+    assert M.non_collision_fraction(np.array([deep, np.nextafter(deep, 1.0)])) == 0.5
+    tol = 0.005  # PhysDiff float tolerance: a lowest point at tol floats by 0
+    assert M.ground_float(np.array([tol])) == 0.0
+    assert M.ground_penetrate(np.array([0.0])) == 0.0
+    # contact: strictly within 2 cm of the surface
+    dist = np.full((2, 5, 1), 0.02)
+    dist[1] = np.nextafter(0.02, 0.0)
+    c = M.contacts_from_distance(dist)
+    assert (c[0] == -1).all() and (c[1] == 0).all()

@@ -170,3 +170,26 @@ def test_shipped_gates_toml_parses_and_names_real_metrics() -> None:
     assert len(rules) >= 6
     known = set(METRIC_INFO) | {"adapter_ms_median", "adapter_ms_p99"}
     assert {r.metric for r in rules} <= known
+
+
+def test_values_exactly_on_the_bounds_pass(tmp_path: Path) -> None:
+    """min and max are inclusive (as documented): a value on the bound passes, the next float
+    beyond it fails, and a rules file's bounds read the same way through the CLI."""
+    import math
+
+    from bench.studies.gate import Rule
+
+    hi, lo = Rule("m", max=0.02), Rule("m", min=0.9)
+    assert hi.ok(0.02) and not hi.ok(math.nextafter(0.02, 1.0))
+    assert lo.ok(0.9) and not lo.ok(math.nextafter(0.9, 0.0))
+    both = Rule("m", min=0.9, max=0.9)
+    assert both.ok(0.9) and not both.ok(float("nan")) and Rule("m", 0, 1, True).ok(float("nan"))
+    rows = [{"cell_id": "a", "status": "ok", "m": 0.02, "r": 0.9},
+            {"cell_id": "b", "status": "ok", "m": math.nextafter(0.02, 1.0), "r": 0.9}]
+    rules = load_rules(_rules(tmp_path, "m = { max = 0.02 }\nr = { min = 0.9 }\n"))
+    bad = check(rows, rules)
+    assert [v.rule.metric for v in bad] == ["m"] and [c[0] for c in bad[0].cells] == ["b"]
+    m = {"avatar": {"penetration_furniture_max_m": 0.02}, "method": "tps"}
+    (tmp_path / "metrics.json").write_text(json.dumps(m))
+    on = _rules(tmp_path, "penetration_furniture_max_m = { max = 0.02 }\n")
+    assert main(["gate", "--results", str(tmp_path / "metrics.json"), "--rules", str(on)]) == 0
