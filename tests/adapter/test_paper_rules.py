@@ -19,7 +19,7 @@ from adapter.config import AdapterConfig
 from adapter.kinematics import KinematicModel
 from adapter.mapping.space import SpaceMapping
 from adapter.motion.roles import roles_for
-from adapter.motion.rotations import quat_conj, quat_mul
+from adapter.motion.rotations import quat_mul
 from adapter.motion.skeleton import Frame, Motion, fk
 from adapter.targets import SceneDistances, forward_axis_local, user_heading, yaw_between
 from tests.adapter.rooms import make_pair
@@ -74,8 +74,9 @@ def test_blend_is_the_documented_recursion_of_the_corrections(walk: Motion, step
     np.testing.assert_allclose(ub[0], ur[0], atol=1e-12)  # nothing to blend with at frame 0
     np.testing.assert_allclose(ub[1:], a * ub[:-1] + (1 - a) * ur[1:], atol=1e-12)
     # joint corrections C_j = q_user_j^-1 q_avatar_j (the root's also holds the yaw: skipped)
-    cb = quat_mul(quat_conj(m.rotations), blended.rotations)[:, 1:]
-    cr = quat_mul(quat_conj(m.rotations), raw.rotations)[:, 1:]
+    conj = m.rotations * [1.0, -1.0, -1.0, -1.0]
+    cb = quat_mul(conj, blended.rotations)[:, 1:]
+    cr = quat_mul(conj, raw.rotations)[:, 1:]
     sign = np.where(np.sum(cb[:-1] * cr[1:], axis=-1, keepdims=True) < 0, -1.0, 1.0)
     want = a * cb[:-1] + (1 - a) * sign * cr[1:]
     want /= np.linalg.norm(want, axis=-1, keepdims=True)
