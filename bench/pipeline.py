@@ -21,12 +21,12 @@ from adapter.motion.skeleton import Motion
 from bench.clips.placement import fits_as_is, move_on_floor, place_in_room
 from bench.clips.sanity import ground_motion, inspect_motion
 from bench.clips.sanity import load_clip as read_clip
+from bench.clips.signals import glitches
 from bench.errors import BenchError
 from bench.evaluation.evaluate import evaluate
 from bench.evaluation.study_metrics import add_study_metrics
 from bench.motion_gen.generator import default_clip as _default
 from bench.motion_gen.labels import read_labels
-from bench.spaces.fit_scene import glitches
 from mjcf_scenes.loader import load_pair, pair_dir
 
 

@@ -17,8 +17,7 @@ MAX_LINES = 500
 # meanwhile; remove an entry when its module is split (the test says so).
 OVERSIZE: dict[str, int] = {
     "adapter.adapter": 650, "adapter.motion.bvh": 600, "bench.motion_gen.generator": 950,
-    "bench.clips.sanity": 600, "bench.studies.sweep": 650, "bench.spaces.variants": 750,
-    "bench.spaces.fit_scene": 800,
+    "bench.clips.sanity": 600, "bench.studies.sweep": 650,
 }
 # Optional dependencies: the only imports allowed inside functions (each with an install hint).
 OPTIONAL = ("ray", "imageio", "matplotlib", "mujoco.egl", "mujoco.osmesa", "optuna", "mink", "pybvh")

@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-__all__ = ["runs", "smoothed_speed", "speed"]
+from adapter.motion.skeleton import Motion
+
+__all__ = ["glitches", "runs", "smoothed_speed", "speed"]
 
 
 def runs(mask: np.ndarray, min_len: int = 1) -> list[tuple[int, int]]:
@@ -36,3 +38,24 @@ def smoothed_speed(p: np.ndarray, fps: float, sigma_frames: float = 2.0) -> np.n
     frames (clips of <= 4 frames unsmoothed): the scene fitter's steadier reading of contacts."""
     ps = gaussian_filter1d(p, sigma_frames, axis=0, mode="nearest") if len(p) > 4 else p
     return np.linalg.norm(np.gradient(ps, axis=0), axis=-1) * fps
+
+
+def glitches(motion: Motion, factor: float = 3.0, min_jump: float = 0.1
+             ) -> tuple[int, np.ndarray]:
+    """Leading frames to drop and a mask (F,) of interior jump frames.
+
+    A jump is a frame where some joint moves more than ``factor`` times the clip's median
+    per-frame largest displacement and more than ``min_jump`` m (the cgspeed files blend in
+    from the T-pose over their first frames; 03_02 has a 0.29 m jump at frame 49)."""
+    P = motion.positions()
+    d = np.linalg.norm(np.diff(P, axis=0), axis=-1).max(axis=1)
+    if len(d) == 0:
+        return 0, np.zeros(len(motion), bool)
+    jump = d > max(factor * float(np.median(d)), min_jump)
+    lead = 0
+    while lead < len(jump) and jump[lead]:
+        lead += 1
+    mask = np.zeros(len(motion), bool)
+    for k in np.flatnonzero(jump[lead:]) + lead:
+        mask[max(k - 2, 0):k + 3] = True
+    return lead, mask[lead:]

@@ -64,7 +64,7 @@ def _skate_ratio(height, pts, fps, low=0.05):
 
 
 def _check_feet(motion):
-    from bench.spaces.fit_scene import glitches
+    from bench.clips.signals import glitches
 
     lead, jumps = glitches(motion)  # no joint moves > 0.1 m in one frame (12 m/s)
     assert lead == 0 and not jumps.any()

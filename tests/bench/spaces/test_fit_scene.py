@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from adapter.motion.skeleton import end_site_positions, fk
+from bench.clips.signals import glitches
 from bench.motion_gen.labels import KEY_JOINTS, read_labels
-from bench.spaces.fit_scene import FitConfig, fit_clip, fit_scene, glitches, write_pair
+from bench.spaces.fit_scene import FitConfig, fit_clip, fit_scene, write_pair
 from mjcf_scenes.loader import load_pair
 
 
