@@ -18,6 +18,7 @@ from pathlib import Path
 from bench.studies.sweep import (
     SweepError,
     SweepSpec,
+    config_params,
     parse_params,
     parse_range,
     resolve_pair,
@@ -56,6 +57,9 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
     parser.add_argument("--ray-address", default=None, metavar="ADDR",
                         help="--backend ray: an existing cluster (default: RAY_ADDRESS, else a "
                         "private local instance with --workers CPUs)")
+    parser.add_argument("--config", default=None, metavar="F.toml",
+                        help="AdapterConfig TOML for every cell (adapt --config's format, e.g. "
+                        "tune's best.toml); --param values override its keys")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -82,9 +86,14 @@ def spec_from_args(args: argparse.Namespace, params=None) -> SweepSpec:
         if any(v != int(v) for v in vals):
             raise SweepError(f"--cp-count {args.cp_count}: expected whole numbers")
         cp_counts = tuple(int(v) for v in vals)
+    params = params if params is not None else parse_params(args.param)
+    if getattr(args, "config", None):
+        given = {k for k, _ in params}
+        params = tuple((k, (v,)) for k, v in config_params(args.config) if k not in given
+                       ) + tuple(params)
     return SweepSpec(pair=resolve_pair(args.pair), clips=clips, sizes=parse_range(args.size),
                      yaws=parse_range(args.yaw), object=args.object, methods=methods,
-                     params=params if params is not None else parse_params(args.param),
+                     params=params,
                      cp_counts=cp_counts, seat_raise_m=float(getattr(args, "seat_raise", 0.0)))
 
 

@@ -15,6 +15,7 @@ prefix, ``frames``, ``fps``, adapter timing, ``cell_seconds``, ``version_*`` and
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import itertools
@@ -25,7 +26,7 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -95,6 +96,23 @@ def parse_params(items: Sequence[str] | None) -> tuple[tuple[str, tuple[Any, ...
             values = tuple(_scalar(v) for v in vals.split(",") if v.strip())
         out.append((name.strip(), values))
     return tuple(out)
+
+
+def config_params(path: str | Path) -> tuple[tuple[str, Any], ...]:
+    """The fields an AdapterConfig TOML (``adapt --config``, tune's best.toml) sets to values
+    other than the paper's defaults, as cell params sorted by name (tuples as lists, so a cell
+    id is the same JSON whichever way the value was read)."""
+    import dataclasses
+
+    from adapter.config import AdapterConfig
+
+    cfg, ref = AdapterConfig.from_toml(path), AdapterConfig()
+    out = []
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        if v != getattr(ref, f.name):
+            out.append((f.name, list(v) if isinstance(v, tuple) else v))
+    return tuple(sorted(out))
 
 
 def _scalar(v: str) -> Any:
@@ -428,14 +446,31 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
     time (a second one would redo the same cells).
     """
     cells = list(cells)
+    cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
+    for stale in cells_dir(out_dir).glob(".*.tmp"):  # half-written files of a killed run
+        stale.unlink(missing_ok=True)
+    run_cells(cells, out_dir, cell_fn, workers, backend, progress, ray_address)
+    write_results(out_dir, csv=csv)
+    return read_cells(out_dir)
+
+
+def run_cells(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_cell,
+              workers: int | None = None, backend: str = "local", progress: bool = True,
+              ray_address: str | None = None) -> list[dict[str, Any]]:
+    """The engine of ``run_sweep``: run the cells not yet stored, persist each; the rows of
+    ``cells`` in their order.
+
+    No table rebuild and no clean-up of other runs' temp files, so several processes may share
+    one cell store (``tune`` trials do): a cell is content-addressed and written atomically, so
+    two processes computing the same cell store the same complete file.
+    """
+    cells = list(cells)
     ids = [c.cell_id for c in cells]
     if len(set(ids)) != len(ids):
         raise SweepError("the sweep lists the same cell twice")
     done = finished_ids(out_dir)
     todo = [c for c in cells if c.cell_id not in done]
     cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
-    for stale in cells_dir(out_dir).glob(".*.tmp"):  # half-written files of a killed run
-        stale.unlink(missing_ok=True)
     bar = _bar(len(cells), len(cells) - len(todo), progress)
     try:
         if backend == "ray":
@@ -447,8 +482,18 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
     finally:
         if bar is not None:
             bar.close()
-    write_results(out_dir, csv=csv)
-    return read_cells(out_dir)
+    return [read_cell(out_dir, i) for i in ids]
+
+
+def read_cell(out_dir: str | Path, cell_id: str) -> dict[str, Any]:
+    """The stored row of one cell."""
+    p = cells_dir(out_dir) / f"{cell_id}.json"
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError as e:
+        raise SweepError(f"{p}: corrupt cell file ({e.msg}); delete it to rerun") from e
+    except OSError as e:
+        raise SweepError(f"{p}: cannot read cell file ({e.strerror})") from e
 
 
 def _bar(total: int, initial: int, progress: bool):
@@ -507,19 +552,42 @@ def _ray_init(ray, workers: int | None, address: str | None) -> tuple[bool, str 
 RAY_OBJECT_STORE_BYTES = 128 * 1024 * 1024  # rows are small; Ray's default is 30% of RAM
 
 
-def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None,
-             address: str | None, bar) -> None:
-    """The cells as Ray tasks; each row is persisted as soon as ``ray.wait`` reports it."""
+def _import_ray():
     try:
         import ray
     except ImportError as e:
         raise SweepError("--backend ray: ray is not installed (pip install 'avatar-adapt[ray]')"
                          ) from e
-    if not todo:
-        return
+    return ray
+
+
+@contextlib.contextmanager
+def ray_session(workers: int | None = None, address: str | None = None) -> Iterator[None]:
+    """Ray up for the block: the caller's instance, the cluster at ``address`` (or
+    ``RAY_ADDRESS``), or a private local instance with ``workers`` CPUs, shut down after.
+
+    Sweeps inside the block reuse it instead of starting one each (``tune`` runs one sweep per
+    trial).
+    """
+    ray = _import_ray()
     address = address or os.environ.get("RAY_ADDRESS") or None
     started, temp = _ray_init(ray, workers, address)
     try:
+        yield
+    finally:
+        if started:
+            ray.shutdown()
+        if temp is not None:
+            shutil.rmtree(temp, ignore_errors=True)
+
+
+def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None,
+             address: str | None, bar) -> None:
+    """The cells as Ray tasks; each row is persisted as soon as ``ray.wait`` reports it."""
+    ray = _import_ray()
+    if not todo:
+        return
+    with ray_session(workers, address):
         task = ray.remote(num_cpus=1)(execute_cell)
         fn_ref = ray.put(cell_fn)  # shipped once, not once per cell
         cell_of = {task.remote(fn_ref, c): c for c in todo}
@@ -543,8 +611,3 @@ def _run_ray(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None,
                 write_cell(out_dir, row)
                 if bar is not None:
                     bar.update(1)
-    finally:
-        if started:
-            ray.shutdown()
-        if temp is not None:
-            shutil.rmtree(temp, ignore_errors=True)

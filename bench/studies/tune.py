@@ -64,6 +64,15 @@ def load_objective(path: str | Path) -> Objective:
     return Objective(tuple((k, float(v)) for k, v in table.items()), agg)
 
 
+def aggregate(rows: list[dict[str, Any]], metric: str, how: str = "mean") -> float:
+    """``mean`` or ``max`` of ``metric`` over the rows where it is a number (NaN if none)."""
+    vals = [float(r[metric]) for r in rows if isinstance(r.get(metric), int | float)
+            and not isinstance(r.get(metric), bool) and not math.isnan(float(r[metric]))]
+    if not vals:
+        return float("nan")
+    return max(vals) if how == "max" else sum(vals) / len(vals)
+
+
 def evaluate_values(rows: list[dict[str, Any]], param: str, objective: Objective
                     ) -> list[TuneRow]:
     """One TuneRow per value of ``param_<param>`` in the rows, sorted by value."""
@@ -79,14 +88,7 @@ def evaluate_values(rows: list[dict[str, Any]], param: str, objective: Objective
         mine = [r for r in rows if r.get(col) == v]
         ok = [r for r in mine if r.get("status", "ok") == "ok"]
         errors = sum(1 for r in mine if r.get("status") == "error")
-        agg: dict[str, float] = {}
-        for m, _ in objective.weights:
-            vals = [float(r[m]) for r in ok if r.get(m) is not None
-                    and not math.isnan(float(r[m]))]
-            if not vals:
-                agg[m] = float("nan")
-            else:
-                agg[m] = max(vals) if objective.aggregate == "max" else sum(vals) / len(vals)
+        agg = {m: aggregate(ok, m, objective.aggregate) for m, _ in objective.weights}
         j = sum(w * agg[m] for m, w in objective.weights)
         if errors or not ok or math.isnan(j):
             j = math.inf
