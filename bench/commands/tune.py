@@ -20,6 +20,8 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from tqdm import tqdm
+
 from adapter.config import AdapterConfig
 from bench.commands.sweep import add_sweep_axes, run_spec, spec_from_args
 from bench.errors import BenchError
@@ -181,8 +183,6 @@ def _run_study(args: argparse.Namespace) -> int:
 
 
 def _trial_bar(total: int):
-    from tqdm import tqdm
-
     return tqdm(total=total, unit="trial", desc="tune", dynamic_ncols=True, mininterval=0.5)
 
 

@@ -33,11 +33,13 @@ is looked up beside the objective file, then in the working directory, then in t
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bench.studies.gate import Rule, check, load_rules
+from bench.studies.score import add_scores
 from bench.studies.tune import Objective, TuneError, aggregate, load_objective
 from bench.toml_table import read_table
 
@@ -97,8 +99,6 @@ class StudyObjective:
         """Cells breaking each rule (and errored cells under ``status``); all 0 = feasible."""
         if not self.rules:
             return {}
-        from bench.studies.score import add_scores
-
         errored = sum(1 for r in rows if r.get("status") == "error")
         out = {r.metric: 0.0 for r in self.rules}
         ok = [r for r in rows if r.get("status", "ok") == "ok"]
@@ -130,8 +130,6 @@ def load_study_objective(path: str | Path) -> StudyObjective:
     if not p.is_file():
         raise TuneError(f"--objective {p}: file not found")
     try:
-        import tomllib
-
         doc = tomllib.loads(p.read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise TuneError(f"{p}: not a readable TOML objective ({e})") from e

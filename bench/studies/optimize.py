@@ -22,6 +22,7 @@ finished cells are in the store).
 from __future__ import annotations
 
 import contextlib
+import copy
 import hashlib
 import json
 import math
@@ -33,6 +34,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+try:
+    import fcntl  # POSIX; without it (Windows) a new SQLite storage is opened unlocked
+except ImportError:  # pragma: no cover
+    fcntl = None
 
 from bench.studies.objective import StudyObjective
 from bench.studies.search_space import SearchParam
@@ -161,15 +167,8 @@ def _creation_lock(url: str) -> Iterator[None]:
     """For a SQLite file, an exclusive ``flock`` on ``FILE.lock`` while the storage is opened:
     Optuna creates its tables and stamps their schema version on first use, which two processes
     doing at once break (a table or version row created twice)."""
-    try:
-        import fcntl
-
-        from sqlalchemy.engine import make_url
-
-        db = make_url(url).database if url.startswith("sqlite") else None
-    except Exception:  # noqa: BLE001 - no fcntl (Windows) or not a URL: opening will tell
-        db = None
-    if not db or db == ":memory:" or not Path(db).parent.is_dir():
+    db = url[len("sqlite:///"):].split("?", 1)[0] if url.startswith("sqlite:///") else ""
+    if fcntl is None or not db or db == ":memory:" or not Path(db).parent.is_dir():
         yield
         return
     with open(f"{db}.lock", "a") as f:
@@ -311,8 +310,6 @@ def retry_trial(study, trial) -> None:
     """Queue a dead trial again with its parameters (Optuna's RetryHeartbeatStaleTrialCallback,
     at most MAX_RETRY times), without the constraints it may have set before it died: the
     retry sets its own, and Optuna ignores a constraint set twice."""
-    import copy
-
     from optuna.storages import RetryHeartbeatStaleTrialCallback
 
     clean = copy.deepcopy(trial)
@@ -324,8 +321,6 @@ def retry_trial(study, trial) -> None:
 def fail_dead_trials(study, storage, retry) -> list[int]:
     """Fail the RUNNING trials whose process (on this host) has died, and queue their retries
     (the same parameters); the trial numbers failed."""
-    import copy
-
     from optuna.exceptions import UpdateFinishedTrialError
     from optuna.trial import TrialState
 

@@ -16,6 +16,7 @@ prefix, ``frames``, ``fps``, adapter timing, ``cell_seconds``, ``version_*`` and
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import hashlib
 import itertools
@@ -102,10 +103,6 @@ def config_params(path: str | Path) -> tuple[tuple[str, Any], ...]:
     """The fields an AdapterConfig TOML (``adapt --config``, tune's best.toml) sets to values
     other than the paper's defaults, as cell params sorted by name (tuples as lists, so a cell
     id is the same JSON whichever way the value was read)."""
-    import dataclasses
-
-    from adapter.config import AdapterConfig
-
     cfg, ref = AdapterConfig.from_toml(path), AdapterConfig()
     out = []
     for f in dataclasses.fields(cfg):
