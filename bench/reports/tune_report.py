@@ -79,6 +79,7 @@ def write_report(out: str | Path, o: StudyOutcome) -> list[Path]:
                     "objective_file": obj.source, "rules": obj.rules_path,
                     "base_params": o.base_params,
                     "infeasible_by_rule": _broken_counts(o.records),
+                    "transfer": transfer(o), "verdict": verdict(o),
                     "importances": o.importances})
     files = {"best.toml": best_toml({**o.base_params, **o.best_params}, header),
              "trials.csv": csv_text(cols, rows),
@@ -119,6 +120,34 @@ def _params_text(params: dict[str, Any]) -> str:
                     for k, v in params.items())
 
 
+def transfer(o: StudyOutcome) -> float | None:
+    """How much of the training gain over the base config holds on the held-out cells:
+    (base - tuned) on validation / (base - tuned) on train, for one objective; None when there
+    are no held-out cells, several objectives, or no training gain."""
+    if o.validation is None or o.baseline_validation is None or o.spec.objective.multi:
+        return None
+    gain_train = o.baseline_train.values[0] - o.train.values[0]
+    gain_val = o.baseline_validation.values[0] - o.validation.values[0]
+    if not (math.isfinite(gain_train) and math.isfinite(gain_val)) or gain_train <= 0:
+        return None
+    return gain_val / gain_train
+
+
+def verdict(o: StudyOutcome) -> str:
+    """One line on over-fitting, from ``transfer`` (README: "Tuning several parameters")."""
+    t = transfer(o)
+    if o.validation is None:
+        return "no held-out cells: give --validate-size/--validate-yaw/--validate-motion"
+    if t is None:
+        return "n/a (several objectives, or no training gain over the base config)"
+    if t <= 0:
+        return (f"over-fitted: the training gain does not hold on the held-out cells "
+                f"(transfer {t:.2f})")
+    if t < 0.5:
+        return f"partly over-fitted: under half of the training gain holds (transfer {t:.2f})"
+    return f"generalises: {min(t, 9.99):.2f} of the training gain holds on the held-out cells"
+
+
 def format_report(o: StudyOutcome) -> str:
     """What ``tune`` prints at the end (see the module docstring)."""
     names = o.spec.objective.names
@@ -146,6 +175,7 @@ def format_report(o: StudyOutcome) -> str:
             v = "n/a" if va is None else _fmt(va.values[i]) + ("" if va.feasible else
                                                               " (infeasible)")
             lines.append(f"{'  ' + n:>34} {t:>26} {v:>30}")
+    lines.append(f"validation: {verdict(o)}")
     if o.dropped_overlap:
         lines.append(f"note: {o.dropped_overlap} held-out cell(s) were training cells and were "
                      f"left out of the validation")
