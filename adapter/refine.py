@@ -11,11 +11,16 @@ the segment is long enough to reach it.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
-from adapter.targets import signed_distances
+from adapter.config import AdapterConfig
+from adapter.kinematics import KinematicModel, mat_to_quat_into
+from adapter.stages import LIMB_NAMES, Workspace
+from adapter.targets import SceneDistances, signed_distances
 
 
 def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: float = 0.0,
@@ -75,3 +80,148 @@ def lift_rotation(a: np.ndarray, depth: float) -> np.ndarray:
     phi = el1 - el0
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     return np.eye(3) + math.sin(phi) * K + (1.0 - math.cos(phi)) * (K @ K)
+
+
+@dataclass(frozen=True)
+class Tips:
+    """The contact tips of the four end effectors (LIMB_NAMES order), from the rest pose.
+
+    ``has_tip`` (4,) bool; the tip of effector k rides on joint ``owner[k]`` at local offset
+    ``offset[k]`` (3,) m, so its world position is pos[owner] + Rw[owner] @ offset.
+    """
+
+    has_tip: np.ndarray
+    owner: np.ndarray
+    offset: np.ndarray
+
+    @classmethod
+    def of(cls, km: KinematicModel, effectors: np.ndarray) -> Tips:
+        found = [km.tip_of(int(e)) for e in effectors]
+        return cls(np.array([t is not None for t in found]),
+                   np.array([t[0] if t is not None else int(e)
+                             for t, e in zip(found, effectors, strict=True)]),
+                   np.array([t[1] if t is not None else np.zeros(3) for t in found]))
+
+    def world(self, pos: np.ndarray, Rw: np.ndarray) -> np.ndarray:
+        """World tip positions (4, 3) of a pose (pos (J, 3), Rw (J, 3, 3))."""
+        own = self.owner
+        return pos[own] + np.einsum("kab,kb->ka", Rw[own], self.offset)
+
+
+def refine_tips(cfg: AdapterConfig, parents: np.ndarray, effectors: np.ndarray, tips: Tips,
+                ws: Workspace, remote: SceneDistances, local: SceneDistances,
+                flags: list[str] | None) -> bool:
+    """Sec. 8: rotate each hand/foot whose tip is below the floor or an object top.
+
+    Works on ws.Rl with ws.pos/Rw holding its FK (not updated here). In "excess" mode only the
+    depth beyond the user's own (ws.pos_user/Rw_user in the local room) is lifted. Appends
+    "refined_<effector>" to ``flags`` (if given); True if a rotation was changed.
+    """
+    pos, Rw = ws.pos, ws.Rw
+    tip_pos = tips.world(pos, Rw)
+    depth = tip_depths(tip_pos, remote.objects, remote.tops, remote.floor_z, remote.aabbs)
+    if not np.any(depth > cfg.refine_eps):
+        return False
+    if cfg.refine_mode == "excess":
+        tips_u = tips.world(ws.pos_user, ws.Rw_user)
+        du = tip_depths(tips_u, local.objects, local.tops, local.floor_z, local.aabbs)
+        depth = depth - np.maximum(du, 0.0)
+    depth = soft_lift(depth, cfg.refine_soft)
+    changed = False
+    for k, e in enumerate(effectors):
+        if not tips.has_tip[k] or depth[k] <= cfg.refine_eps:
+            continue
+        a = tip_pos[k] - pos[e]
+        R = lift_rotation(a, float(depth[k]))
+        p = int(parents[e])
+        ws.Rl[e] = Rw[p].T @ (R @ Rw[e])
+        changed = True
+        if flags is not None:
+            flags.append(f"refined_{LIMB_NAMES[k]}")
+    return changed
+
+
+class TemporalBlend:
+    """Sec. 8 temporal blending of the corrections relative to M_init, per second.
+
+    The previous frame's weight is alpha = blend_prev ** (blend_ref_fps * dt)
+    (``AdapterConfig.blend_weight``), 0 on the first frame of a stream. The root offset
+    u = root - root_init and the per-joint corrections C_j = Rl_init_j^T Rl_j are blended
+    (NOTES.md: blending displacements, not poses), so identical rooms stay exact.
+    """
+
+    def __init__(self, n_joints: int) -> None:
+        self.prev_corr_q = np.zeros((n_joints, 4))
+        self.prev_u = np.zeros(3)
+        self.has_prev = False
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frame (a new stream, or a teleport accepted)."""
+        self.prev_corr_q[:] = 0.0
+        self.prev_corr_q[:, 0] = 1.0
+        self.prev_u[:] = 0.0
+        self.has_prev = False
+
+    def __call__(self, cfg: AdapterConfig, dt: float, Rl_init: np.ndarray, Rl: np.ndarray,
+                 root_init: np.ndarray, root: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """Blend this frame's solution (Rl in place) into the state.
+
+        Returns alpha, the blended root position (3,) and the local quaternions (J, 4) wxyz.
+        """
+        alpha = cfg.blend_weight(dt) if self.has_prev else 0.0
+        u = root - root_init
+        if alpha > 0:
+            u = alpha * self.prev_u + (1.0 - alpha) * u
+        out_q = np.empty((Rl.shape[0], 4))
+        blend_corrections(Rl_init, Rl, self.prev_corr_q, alpha, out_q)
+        self.prev_u[:] = u
+        self.has_prev = True
+        return alpha, root_init + u, out_q
+
+
+@njit(cache=True)
+def blend_corrections(Rl_init: np.ndarray, Rl: np.ndarray, prev_q: np.ndarray, alpha: float,
+                      out_q: np.ndarray) -> None:
+    """Sec. 8 temporal blend of the per-joint corrections C_j = Rl_init_j^T Rl_j (in place).
+
+    C_j <- nlerp(C_j, prev_j; weight alpha on prev) with the sign of prev, so identical rooms
+    (C = I) stay exact; Rl becomes Rl_init @ C, prev_q the blended corrections, and out_q the
+    resulting local quaternions (w >= 0).
+    """
+    C = np.empty((3, 3))
+    c = np.empty(4)
+    for j in range(Rl.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                C[a, b] = (Rl_init[j, 0, a] * Rl[j, 0, b] + Rl_init[j, 1, a] * Rl[j, 1, b]
+                           + Rl_init[j, 2, a] * Rl[j, 2, b])
+        mat_to_quat_into(C, c)
+        if alpha > 0:
+            dot = (c[0] * prev_q[j, 0] + c[1] * prev_q[j, 1] + c[2] * prev_q[j, 2]
+                   + c[3] * prev_q[j, 3])
+            s = (1.0 - alpha) * (-1.0 if dot < 0 else 1.0)
+            n = 0.0
+            for a in range(4):
+                c[a] = s * c[a] + alpha * prev_q[j, a]
+                n += c[a] * c[a]
+            n = np.sqrt(n)
+            for a in range(4):
+                c[a] /= n
+            w, x, y, z = c[0], c[1], c[2], c[3]
+            C[0, 0] = 1 - 2 * (y * y + z * z)
+            C[0, 1] = 2 * (x * y - z * w)
+            C[0, 2] = 2 * (x * z + y * w)
+            C[1, 0] = 2 * (x * y + z * w)
+            C[1, 1] = 1 - 2 * (x * x + z * z)
+            C[1, 2] = 2 * (y * z - x * w)
+            C[2, 0] = 2 * (x * z - y * w)
+            C[2, 1] = 2 * (y * z + x * w)
+            C[2, 2] = 1 - 2 * (x * x + y * y)
+            for a in range(3):
+                for b in range(3):
+                    Rl[j, a, b] = (Rl_init[j, a, 0] * C[0, b] + Rl_init[j, a, 1] * C[1, b]
+                                   + Rl_init[j, a, 2] * C[2, b])
+        for a in range(4):
+            prev_q[j, a] = c[a]
+        mat_to_quat_into(Rl[j], out_q[j])

@@ -84,11 +84,14 @@ class SceneDistances:
     """Signed distances (M, n) of points to a scene's objects ``names``, in that order.
 
     Uses the scene's one-call ``signed_distance`` (all objects at once) when its object order is
-    ``names``, else one call per object. ``aabbs`` (n, 2, 3) are the objects' world bounds.
+    ``names``, else one call per object. ``aabbs`` (n, 2, 3) are the objects' world bounds,
+    ``tops`` (n,) their top heights (m) and ``floor_z`` the scene's floor height (m).
     """
 
     def __init__(self, scene: Any, names: tuple[str, ...]) -> None:
         self.objects = [scene.objects[n] for n in names]
+        self.tops = np.array([o.top_z for o in self.objects], dtype=float)
+        self.floor_z = float(getattr(scene, "floor_z", 0.0))
         self._whole = (tuple(getattr(scene, "object_names", ())) == tuple(names)
                        and hasattr(scene, "signed_distance") and len(names) > 0)
         self._scene = scene
@@ -130,3 +133,19 @@ def clearance_targets(obj: Any, fmap: PointMap, P: np.ndarray, d: np.ndarray) ->
     nb = np.linalg.solve(np.transpose(Jf, (0, 2, 1)), n[:, :, None])[:, :, 0]
     nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-12)
     return Fs + d[:, None] * nb
+
+
+def object_targets(fmap: PointMap, obj: Any, key_pos: np.ndarray, omega: np.ndarray,
+                   d_key: np.ndarray, contact_clearance: bool) -> np.ndarray:
+    """F_O targets (5, 3) of the key joints for the closest object (Sec. 5.2, Eq. 8).
+
+    With ``contact_clearance`` (beyond the paper) each joint with omega > 0 moves toward its
+    clearance target (``clearance_targets``) by its importance: near the surface the user's
+    clearance d_key (5,) m is kept rather than scaled by the map.
+    """
+    targets = np.asarray(fmap.map(key_pos), dtype=float)
+    if contact_clearance and np.any(omega > 0):
+        live = omega > 0
+        tc = clearance_targets(obj, fmap, key_pos[live], d_key[live])
+        targets[live] += omega[live, None] * (tc - targets[live])
+    return targets

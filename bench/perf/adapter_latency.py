@@ -38,10 +38,10 @@ def _lower_bound_ms(ad: Adapter, motion: Motion, frames: np.ndarray) -> np.ndarr
         pts = np.vstack([key, key[:1]])
         ad.mapping.floor.map(pts)
         if names:
-            sd = signed_distances(ad._local_objs, pos[ad.body])
+            sd = signed_distances(ad.local_scene.objects, pos[ad.body])
             c = int(np.argmin(sd.min(axis=0)))
             ad.mapping.objects[names[c]].map(key)
-            signed_distances(ad._remote_objs, pos[ad._tip_owner])
+            signed_distances(ad.remote_scene.objects, pos[ad.tips.owner])
         out[k] = 1e3 * (time.perf_counter() - t0)
     return out
 

@@ -210,7 +210,7 @@ def _table_clip(skel, roles, frames: int = 40):
 
 def _hand_tip(adapter: Adapter, m: Motion, side: int) -> np.ndarray:
     pos, R = fk(m.skeleton, m.root_pos, m.rotations)
-    own, off = adapter._tip_owner[side], adapter._tip_off[side]
+    own, off = adapter.tips.owner[side], adapter.tips.offset[side]
     return pos[:, own] + np.einsum("fab,b->fa", R[:, own], off)
 
 
