@@ -9,9 +9,15 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+from importlib import metadata
+
+import mujoco
+import numpy as np
 
 from adapter.errors import AdapterError
+from adapter.kernels import kernels_to_compile
 from bench.errors import BenchError
 from mjcf_scenes.errors import SceneError
 
@@ -34,6 +40,19 @@ COMMANDS: dict[str, str] = {
 }
 
 
+# Commands that run the adapter (and so its numba kernels) or long loops: they take -q/--quiet.
+LONG_COMMANDS = ("demo", "adapt", "render", "perf", "corpus", "sweep", "tune", "generate", "fit-scene")
+
+
+def version_string() -> str:
+    """``avatar-bench X (mujoco Y, numpy Z)``: the versions a bug report needs."""
+    try:
+        own = metadata.version("avatar-adapt")
+    except metadata.PackageNotFoundError:  # running from a source tree that is not installed
+        own = "unknown"
+    return f"avatar-bench {own} (mujoco {mujoco.__version__}, numpy {np.__version__})"
+
+
 def _known_errors() -> tuple[type[BaseException], ...]:
     """The project's exception roots: their messages are printed as one line, exit code 2."""
     return (AdapterError, SceneError, BenchError)
@@ -44,13 +63,26 @@ def build_parser() -> argparse.ArgumentParser:
         prog="avatar-bench",
         description="Online avatar motion adaptation (Choi et al.) with a MuJoCo test-bench.",
     )
+    parser.add_argument("--version", action="version", version=version_string())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, modname in COMMANDS.items():
         mod = importlib.import_module(modname)
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
+        if name in LONG_COMMANDS:
+            p.add_argument("-q", "--quiet", action="store_true",
+                           help="no progress bars and no notices (results and errors still print)")
         p.set_defaults(_run=mod.run)
     return parser
+
+
+def _announce_compilation(args: argparse.Namespace) -> None:
+    """Say once, before the first compile, why the first run of a long command is slow."""
+    if args.command in LONG_COMMANDS and not getattr(args, "quiet", False):
+        todo = kernels_to_compile()
+        if todo:
+            print(f"compiling kernels (first run only, about 30 s; {len(todo)} numba kernels, "
+                  "cached for later runs)", file=sys.stderr, flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0
+    if getattr(args, "quiet", False):
+        os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it at every bar, here and in workers
+    _announce_compilation(args)
     try:
         return int(args._run(args) or 0)
     except _known_errors() as e:

@@ -170,3 +170,32 @@ def test_adapt_keeps_streaming_through_nan_frames(cmu_dir, tmp_path, capsys):
     assert np.isfinite(avatar.positions()).all()
     i = held[0]
     np.testing.assert_allclose(avatar.root_pos[i:i + 3], avatar.root_pos[[i - 1] * 3], atol=1e-6)
+
+
+def test_version_names_the_package_and_its_engines(capsys) -> None:
+    import mujoco
+    import pytest
+
+    from bench.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out.strip()
+    assert out.startswith("avatar-bench ") and f"mujoco {mujoco.__version__}" in out
+
+
+def test_first_run_says_kernels_compile_and_quiet_silences_it(monkeypatch, capsys) -> None:
+    import argparse
+
+    from bench import cli
+
+    monkeypatch.setattr(cli, "kernels_to_compile", lambda: ["adapter.kinematics.fk_into"])
+    cli._announce_compilation(argparse.Namespace(command="demo", quiet=False))
+    assert "compiling kernels (first run only" in capsys.readouterr().err
+    cli._announce_compilation(argparse.Namespace(command="demo", quiet=True))
+    cli._announce_compilation(argparse.Namespace(command="gate", quiet=False))  # not a long one
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(cli, "kernels_to_compile", lambda: [])
+    cli._announce_compilation(argparse.Namespace(command="demo", quiet=False))
+    assert capsys.readouterr().err == ""
