@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from adapter.errors import ConfigError
+from adapter.mapping.space import METHODS as MAPPING_METHODS
 
 FALLOFFS = ("cosine", "linear", "smoothstep", "inverse")
-MAPPING_METHODS = ("tps", "affine", "naive")
 REFINE_MODES = ("excess", "absolute")
 
 

@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from adapter.adapter import Adapter
 from adapter.config import AdapterConfig
+from adapter.mapping.space import SpaceMapping
 from adapter.motion.resample import resample
 from adapter.motion.roles import KEY_JOINTS, roles_for
 from adapter.motion.skeleton import Motion
@@ -25,6 +25,7 @@ from bench.clips.signals import glitches
 from bench.errors import BenchError
 from bench.evaluation.evaluate import evaluate
 from bench.evaluation.study_metrics import add_study_metrics
+from bench.methods import run_method
 from bench.motion_gen.generator import default_clip as _default
 from bench.motion_gen.labels import read_labels
 from mjcf_scenes.loader import load_pair, pair_dir
@@ -176,43 +177,51 @@ def load_pair_arg(arg: str | os.PathLike):
 
 def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps", config=None,
                roles=None, physics: bool = False) -> AdaptResult:
-    """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` and measure both sides.
+    """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` with ``method`` and measure both sides.
 
-    ``physics`` adds the root residual of bench.probe.residual (force/torque MuJoCo's inverse dynamics
-    needs at the root beyond what the contacts can give, N/kg) to both blocks, ~0.4 ms/frame.
+    ``method`` is a registered name or MODULE:NAME (bench.methods); it gets ``config`` (an
+    AdapterConfig, its ``fps`` set to the clip's rate) and the stream frame by frame, with the
+    stream's fault handling (held, flagged frames; their one-line reports in
+    ``metrics["method_faults"]``). ``physics`` adds the root residual of bench.probe.residual
+    (force/torque MuJoCo's inverse dynamics needs at the root beyond what the contacts can give,
+    N/kg) to both blocks, ~0.4 ms/frame.
     """
-
     if isinstance(clip, Motion):
         clip = LoadedClip(clip, labels)
     motion = clip.motion
     labels = clip.labels if labels is None else labels
     roles = roles or roles_for(motion.skeleton)
-    config = (config or AdapterConfig()).replace(method=method)
-    adapter = Adapter(pair, motion.skeleton, roles, config)
-    avatar, diags = adapter.run(clip.adapter_input, return_diagnostics=True)
-    timing = np.array([d.time_ms_total for d in diags])
-    targets = np.stack([d.targets_O for d in diags])
-    ev = evaluate(motion, avatar, pair, roles, labels=labels, targets=targets, timing_ms=timing,
+    config = (config or AdapterConfig()).replace(fps=float(motion.fps))
+    run = run_method(method, pair, clip.adapter_input, roles, config)
+    avatar, frames = run.avatar, run.frames
+    timing = run.time_ms
+    targets = run.targets_O
+    ev = evaluate(motion, avatar, pair, roles, labels=labels,
+                  targets=targets if np.isfinite(targets).any() else None, timing_ms=timing,
                   physics=physics)
     metrics: dict[str, Any] = {
-        "method": method,
+        "method": run.method,
         "clip": clip.name,
         "pair": pair.name,
         "frames": len(motion),
         "fps": float(motion.fps),
         "adapter_ms_median": float(np.median(timing)),
         "adapter_ms_p99": float(np.percentile(timing, 99)),
+        "method_fault_frames": run.fault_frames,
+        "method_faults": run.faults,
         "avatar": ev.summary["avatar"],
         "user": ev.summary["user"],
         "clip_notes": clip.notes,
     }
-
-    add_study_metrics(metrics, motion, avatar, diags, pair, roles, adapter.mapping.floor)
+    # Figs. 11, 15, 16 study metrics; the heading reference is the method's own floor map, else
+    # the paper's (tps)
+    floor = getattr(run.mapping, "floor", None) or SpaceMapping.from_pair(pair, "tps").floor
+    add_study_metrics(metrics, motion, avatar, frames, pair, roles, floor)
     per_frame = dict(ev.per_frame)
     per_frame["adapter_ms"] = timing
-    per_frame["closest_object"] = np.array([d.closest_object or "" for d in diags])
-    imp = np.stack([d.importance for d in diags])
+    per_frame["closest_object"] = np.array([d.closest_object or "" for d in frames])
+    imp = np.stack([d.importance for d in frames])
     for k, name in enumerate(KEY_JOINTS):
         per_frame[f"importance_{name}"] = imp[:, k]
-    per_frame["flags"] = np.array([";".join(d.flags) for d in diags])
-    return AdaptResult(avatar, diags, metrics, per_frame)
+    per_frame["flags"] = np.array([";".join(d.flags) for d in frames])
+    return AdaptResult(avatar, frames, metrics, per_frame)

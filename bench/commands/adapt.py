@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from adapter.config import AdapterConfig
 from adapter.motion.roles import roles_for
 from bench.evaluation.tables import format_table
+from bench.methods import fault_exit_code, method_help, parse_method
 from bench.pipeline import adapt_clip, load_clip, load_pair_arg, place_clip
 from bench.reports.run_outputs import write_outputs
 
@@ -17,8 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--motion", required=True, help="user motion: .bvh, or .amc with --asf")
     p.add_argument("--pair", required=True, help="scene pair folder (local.xml, remote.xml) or a "
                    "shipped pair name (office, lounge, corridor)")
-    p.add_argument("--method", default="tps", choices=["tps", "affine", "naive"],
-                   help="environment mapping (default: tps, the paper's)")
+    p.add_argument("--method", default="tps", metavar="METHOD",
+                   help=f"{method_help()} (default: tps, the paper's adapter)")
     p.add_argument("--config", help="AdapterConfig TOML file (defaults: the paper's)")
     p.add_argument("--asf", help="ASF skeleton for an AMC motion")
     p.add_argument("--fps", type=float, help="resample the motion to this rate first")
@@ -31,20 +33,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
+    method = parse_method(args.method).name
     config = AdapterConfig.from_toml(args.config) if args.config else AdapterConfig()
     clip = load_clip(args.motion, asf=args.asf, fps=args.fps)
     pair = load_pair_arg(args.pair)
     clip = place_clip(clip, pair, args.place)
     roles = roles_for(clip.motion.skeleton)
-    result = adapt_clip(pair, clip, method=args.method, config=config, roles=roles,
+    result = adapt_clip(pair, clip, method=method, config=config, roles=roles,
                         physics=not args.no_physics)
     out = write_outputs(result, clip, pair, roles, args.out)
     m = result.metrics
-    print(f"{clip.name} in {pair.name} ({args.method}): {m['frames']} frames, "
+    print(f"{clip.name} in {pair.name} ({method}): {m['frames']} frames, "
           f"adapter {m['adapter_ms_median']:.3f} ms median / {m['adapter_ms_p99']:.3f} ms p99")
-    print(format_table({args.method: m}))
+    print(format_table({method: m}))
     for a in clip.notes.get("anomalies", []):
         print(f"clip anomaly (the user's, not the adapter's): {a}")
     print(f"wrote {out}/avatar.bvh, metrics.json, frames.csv, paths.png")
-    return 0
+    for line in m["method_faults"]:
+        print(f"avatar-bench adapt: {line}", file=sys.stderr)
+    return fault_exit_code(m["method_faults"])

@@ -11,9 +11,10 @@ import argparse
 import os
 import time
 
+from bench.methods import DEFAULT_METHODS, method_help, parse_method_list
 from bench.studies.corpus import STATUS_OK, run_corpus
 
-HELP = "run every clip of a folder through adapt (tps, affine, naive) into one table"
+HELP = "run every clip of a folder through adapt (default: tps, affine, naive) into one table"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -21,8 +22,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "subject's ASF beside them (16_11.amc + 16.asf); other files are skipped")
     p.add_argument("--pair", required=True, help="pair folder or shipped pair name (office, "
                    "lounge, corridor) for the clips that do not get a fitted pair")
-    p.add_argument("--methods", default="tps,affine,naive",
-                   help="comma list of tps,affine,naive (default: all three)")
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                   help="comma list of methods (default: the paper's adapter with the tps, "
+                   "affine and naive mappings)")
+    p.add_argument("--method", action="append", metavar="METHOD",
+                   help=f"{method_help()}; repeatable, replaces --methods")
     p.add_argument("--fit", default="auto", choices=["auto", "always", "never"],
                    help="fitted scene under the clip's contacts: auto = for clips with a seat or "
                    "raised-foot contact (default), always, never")
@@ -34,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
 
-    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    methods = parse_method_list(args.method or args.methods)
     t0 = time.perf_counter()
     rows = run_corpus(args.data, args.pair, args.out, methods=methods, fit=args.fit,
                       workers=args.workers, progress=not args.no_progress)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from tqdm import tqdm
 
 from adapter.motion.roles import roles_for
 from bench.evaluation.tables import format_table
+from bench.methods import DEFAULT_METHODS, fault_exit_code, method_help, parse_method_list
 from bench.pipeline import adapt_clip, default_clip
 from bench.reports.run_outputs import write_outputs
 
@@ -24,12 +26,15 @@ HELP = "run the embedded default (generated office clip) with tps, affine and na
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
-    p.add_argument("--methods", default="tps,affine,naive", help="comma-separated mappings")
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                   help="comma-separated methods (default: the paper's adapter with the tps, "
+                   "affine and naive mappings)")
+    p.add_argument("--method", action="append", metavar="METHOD",
+                   help=f"{method_help()}; repeatable, replaces --methods")
 
 
 def run(args: argparse.Namespace) -> int:
-
-
+    methods = parse_method_list(args.method or args.methods)
     t0 = time.perf_counter()
     clip, pair = default_clip()
     roles = roles_for(clip.motion.skeleton)
@@ -38,13 +43,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"scene pair: {pair.name}: objects {', '.join(pair.object_names)}")
     out = Path(args.out)
     results = {}
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for method in tqdm(methods, desc="adapting", unit="method"):
         res = adapt_clip(pair, clip, method=method, roles=roles, physics=True)
         write_outputs(res, clip, pair, roles, out / method)
         results[method] = res.metrics
     print(format_table(results))
+    faults = [line for m in results.values() for line in m["method_faults"]]
+    for line in faults:
+        print(f"avatar-bench demo: {line}", file=sys.stderr)
     (out / "summary.json").write_text(json.dumps(results, indent=2, default=float))
     print(f"wrote {out}/<method>/(avatar.bvh, metrics.json, frames.csv, paths.png) and "
           f"{out}/summary.json in {time.perf_counter() - t0:.1f} s")
-    return 0
+    return fault_exit_code(faults)

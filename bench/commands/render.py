@@ -9,6 +9,7 @@ from pathlib import Path
 from adapter.motion.bvh import read_bvh
 from adapter.motion.roles import roles_for
 from bench.errors import BenchError
+from bench.methods import method_help, parse_method
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
 from bench.probe.render import ViewConfig, render_frames_png, render_video, select_gl
 
@@ -23,8 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--avatar", help="avatar motion .bvh (e.g. from `adapt` with the same --place);"
                    " without it the adapter is run")
     p.add_argument("--asf", help="ASF skeleton for an AMC motion")
-    p.add_argument("--method", default="tps", choices=["tps", "affine", "naive"],
-                   help="mapping when the adapter is run (default: tps)")
+    p.add_argument("--method", default="tps", metavar="METHOD",
+                   help=f"when the avatar is computed: {method_help()} (default: tps)")
     p.add_argument("--place", default="auto", choices=["auto", "always", "none"],
                    help="move a real clip rigidly into the local room if it does not fit as "
                    "captured, as `adapt` does (default: auto)")
@@ -56,7 +57,9 @@ def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
         return av, args.avatar
 
     res = adapt_clip(pair, clip, method=args.method, roles=roles)
-    return res.avatar, f"adapter ({args.method})"
+    for line in res.metrics["method_faults"]:
+        print(f"avatar-bench render: {line}", file=sys.stderr)
+    return res.avatar, f"method {args.method}"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.fps <= 0 or args.width < 16 or args.height < 16:
         raise BenchError("render: --fps must be > 0 and --width/--height at least 16 pixels")
+    parse_method(args.method)  # an unknown name fails before any work
     select_gl()  # fail early, with the install hint, before any adaptation work
     if args.motion == "default":
         clip, pair = default_clip()

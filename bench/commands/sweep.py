@@ -15,6 +15,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from bench.methods import method_help, parse_method_list
 from bench.studies.sweep import (
     SweepError,
     SweepSpec,
@@ -43,7 +44,8 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
                         "e.g. -90:90:15")
     parser.add_argument("--object", default=None,
                         help="object the yaw applies to (default: every object)")
-    parser.add_argument("--method", default="tps", help="comma list of tps,affine,naive")
+    parser.add_argument("--method", default="tps", metavar="M1,M2",
+                        help=f"comma list of methods: each {method_help()}")
     parser.add_argument("--cp-count", default=None, metavar="N,...",
                         help="keep N of --object's control points on both sides (paper Fig. 14; "
                         "farthest-point subset), e.g. 4,6,8,10,12,14")
@@ -75,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def spec_from_args(args: argparse.Namespace, params=None) -> SweepSpec:
     """The SweepSpec the command-line options describe."""
     clips = tuple(m if m == "default" else str(Path(m).resolve()) for m in args.motion)
-    methods = tuple(m.strip() for m in args.method.split(",") if m.strip())
+    methods = parse_method_list(args.method)
     cp_counts: tuple[int | None, ...] = (None,)
     if getattr(args, "seat_raise", 0.0) and not args.object:
         raise SweepError("--seat-raise needs --object NAME")

@@ -161,14 +161,16 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
     """``{"avatar": {...}, "user": {...}}`` blocks of the study metrics (module docstring).
 
     avatar: ``heading_error_mean_deg``, ``heading_error_max_deg``, ``root_onset_distance_m``
-    (mean over approaches, NaN if none), ``root_onset_count``, ``foot_overlap_frac`` and
+    (mean over approaches, NaN if none), ``root_onset_count`` (both NaN for a method that gives
+    no ``targets_P``: its departure from F_P is undefined), ``foot_overlap_frac`` and
     ``foot_overlap_excess_frac`` (avatar minus user); user: ``foot_overlap_frac``.
     """
     he = heading_errors_deg(user, avatar, floor_map, roles.root, roles.hip)
     tP = np.stack([np.asarray(d.targets_P[0], float) for d in diagnostics])
     dep = np.linalg.norm(np.asarray(avatar.root_pos, float)[:, :2] - tP[:, :2], axis=1)
     names = tuple(pair.local.object_names)
-    if names:
+    has_targets = bool(np.isfinite(tP[:, :2]).any())  # a method without F_P targets: n/a
+    if names and has_targets:
         sd = np.asarray(pair.local.signed_distance(np.asarray(user.root_pos, float)), float)
         index = {n: i for i, n in enumerate(names)}
         closest = np.array([index.get(d.closest_object, -1) for d in diagnostics])
@@ -183,7 +185,7 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
             "heading_error_mean_deg": _nanmean(he),
             "heading_error_max_deg": float(np.nanmax(he)) if np.isfinite(he).any() else math.nan,
             "root_onset_distance_m": _nanmean(onsets),
-            "root_onset_count": float(len(onsets)),
+            "root_onset_count": float(len(onsets)) if has_targets else math.nan,
             "foot_overlap_frac": ov_av,
             "foot_overlap_excess_frac": ov_av - ov_user,
         },

@@ -46,11 +46,11 @@ from tqdm import tqdm
 from adapter.motion.roles import roles_for
 from bench.errors import BenchError
 from bench.evaluation.tables import KEY_METRICS
+from bench.methods import DEFAULT_METHODS, parse_method_list
 from bench.pipeline import LoadedClip, adapt_clip, load_clip, load_pair_arg, place_clip
 from bench.spaces.fit_scene import fit_scene, write_pair
 from mjcf_scenes.loader import load_pair, pair_dir
 
-METHODS = ("tps", "affine", "naive")
 FIT_MODES = ("auto", "always", "never")
 STATUS_OK = "ok"
 STATUS_ERROR = "error"
@@ -79,7 +79,7 @@ class ClipJob:
 
     path: str
     pair: str  # a pair folder or a shipped pair name
-    methods: tuple[str, ...] = METHODS
+    methods: tuple[str, ...] = DEFAULT_METHODS
     fit: str = "auto"
     out: str = ""  # corpus output folder (fitted pairs go to OUT/pairs/<clip>/)
 
@@ -233,6 +233,8 @@ def metrics_row(metrics: dict[str, Any]) -> dict[str, Any]:
     """The flat numbers of an adapt_clip metrics dict: timing, ``avatar_*`` and ``user_*``."""
     row: dict[str, Any] = {"adapter_ms_median": float(metrics["adapter_ms_median"]),
                            "adapter_ms_p99": float(metrics["adapter_ms_p99"]),
+                           "method_fault_frames": float(metrics.get("method_fault_frames", 0)),
+                           "method_faults": "; ".join(metrics.get("method_faults", [])),
                            "pair_name": metrics.get("pair", "")}
     for side in ("avatar", "user"):
         for k, v in metrics[side].items():
@@ -298,16 +300,14 @@ def resolve_pair(pair: str | os.PathLike) -> str:
 
 
 def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
-               methods: Sequence[str] = METHODS, fit: str = "auto", workers: int | None = None,
+               methods: Sequence[str] = DEFAULT_METHODS, fit: str = "auto",
+               workers: int | None = None,
                progress: bool = True, clips: Sequence[str | os.PathLike] | None = None,
                clip_fn: Callable[[ClipJob], list[dict[str, Any]]] = run_clip
                ) -> list[dict[str, Any]]:
     """Run every clip of ``data`` (or the given ``clips``) not yet stored in ``out``; write the
     tables; return all rows in table order. ``workers`` defaults to all cores; 1 = in process."""
-    methods = tuple(methods)
-    bad = [m for m in methods if m not in METHODS]
-    if bad or not methods:
-        raise CorpusError(f"--methods {','.join(methods)}: expected a list of {','.join(METHODS)}")
+    methods = parse_method_list(methods)  # MethodError (one line) for a name that is no method
     if fit not in FIT_MODES:
         raise CorpusError(f"--fit {fit}: expected one of {', '.join(FIT_MODES)}")
     paths = [Path(c) for c in clips] if clips is not None else find_clips(data)
@@ -378,7 +378,7 @@ def columns(rows: Sequence[dict[str, Any]]) -> list[str]:
 
 
 def write_tables(rows: Sequence[dict[str, Any]], out: str | os.PathLike,
-                 methods: Sequence[str] = METHODS) -> tuple[Path, Path, Path]:
+                 methods: Sequence[str] = DEFAULT_METHODS) -> tuple[Path, Path, Path]:
     """OUT/corpus.csv, OUT/corpus.json and OUT/corpus.md from ``rows`` (atomic writes)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -413,7 +413,8 @@ def _fmt(v: Any, fmt: str, scale: float) -> str:
     return fmt.format(v * scale)
 
 
-def format_markdown(rows: Sequence[dict[str, Any]], methods: Sequence[str] = METHODS) -> str:
+def format_markdown(rows: Sequence[dict[str, Any]],
+                    methods: Sequence[str] = DEFAULT_METHODS) -> str:
     """One compact table, a row per clip: for each metric ``user · tps / affine / naive``
     (the user's reference in the local room, then each method's avatar), the pair, anomalies."""
     by_clip: dict[str, dict[str, dict[str, Any]]] = {}
