@@ -25,7 +25,7 @@ from mjcf_scenes.errors import SceneError
 
 GEOM_KINDS = ("box", "sphere", "capsule", "cylinder", "mesh")
 SEAT_KINDS = ("chair", "armchair", "stool", "sofa", "bench")
-TABLE_KINDS = ("table", "desk")
+TABLE_KINDS = ("table", "desk", "counter")  # objects with a top to touch
 OBJECT_KINDS = (*SEAT_KINDS, *TABLE_KINDS, "box", "cabinet", "obstacle")
 
 _CIRCLE = np.stack(
@@ -274,7 +274,7 @@ class SceneObject:
 
     @property
     def is_table(self) -> bool:
-        """True for tables and desks."""
+        """True for tables, desks and counters (a top to touch)."""
         return self.kind in TABLE_KINDS
 
     def signed_distance(self, P: npt.ArrayLike) -> np.ndarray:
@@ -345,18 +345,56 @@ class SceneObject:
     @cached_property
     def seat_geom(self) -> int | None:
         """Index of the seat geom: the one named NAME.seat, else for seats the geom with the
-        largest horizontal area whose top is 0.25-0.65 m above the floor; None otherwise.
+        largest horizontal area whose top is 0.25-0.65 m above the floor (on a tie, within 1 %,
+        the higher one: a cushion block on a base block of the same size); None otherwise.
         Chosen in the object's own frame, so the choice survives any rigid motion."""
         named = self._role_geom("seat")
         if named is not None or not self.is_seat:
             return named
-        best, area = None, 0.0
+        best, key = None, (0.0, 0.0)
         lift = self.pos[2] - self.floor_z
         for i, (lo, hi) in enumerate(self._local_boxes):
             a = float(np.prod(hi[:2] - lo[:2]))
-            if 0.25 <= hi[2] + lift <= 0.65 and a > area + 1e-9:
-                best, area = i, a
+            if not 0.25 <= hi[2] + lift <= 0.65 or a <= 1e-9:
+                continue
+            if best is None or a > key[0] * 1.01 or (a >= key[0] * 0.99 and hi[2] > key[1] + 1e-6):
+                best, key = i, (max(a, key[0]), float(hi[2]))
         return best
+
+    SEAT_COVER_MIN = 0.05  # m: a back or arm block covering more of the seat than this is cut out
+
+    @cached_property
+    def seat_area(self) -> np.ndarray | None:
+        """(2, 2) object-frame xy bounds (lo, hi) of the free seat: the seat geom's top face
+        minus the blocks that rise above it (the back and arms of a sofa built from solid
+        blocks), each cut from the side it covers when it covers more than SEAT_COVER_MIN."""
+        i = self.seat_geom
+        if i is None:
+            return None
+        lo, hi = self._local_boxes[i, 0, :2].copy(), self._local_boxes[i, 1, :2].copy()
+        top = self._local_boxes[i, 1, 2]
+        for j, (blo, bhi) in enumerate(self._local_boxes):
+            if j == i or bhi[2] < top + 0.02 or blo[2] > top + 0.5:
+                continue
+            olo, ohi = np.maximum(lo, blo[:2]), np.minimum(hi, bhi[:2])
+            if np.any(ohi - olo <= 1e-9):
+                continue
+            # the cut that keeps the larger free rectangle (one axis, one side)
+            cuts = []
+            for ax in (0, 1):
+                if ohi[ax] - olo[ax] < self.SEAT_COVER_MIN:
+                    continue
+                for side in (0, 1):
+                    nlo, nhi = lo.copy(), hi.copy()
+                    if side == 0:
+                        nlo[ax] = ohi[ax]
+                    else:
+                        nhi[ax] = olo[ax]
+                    if np.all(nhi - nlo > 0.1):
+                        cuts.append((float(np.prod(nhi - nlo)), nlo, nhi))
+            if cuts:
+                _, lo, hi = max(cuts, key=lambda c: c[0])
+        return np.stack([lo, hi])
 
     @property
     def seat_z(self) -> float | None:
@@ -366,12 +404,15 @@ class SceneObject:
 
     @property
     def seat_center(self) -> np.ndarray | None:
-        """(3,) world centre of the seat's top surface, None if not a seat."""
+        """(3,) world centre of the seat's free top surface (``seat_area``), None if not a
+        seat."""
         i = self.seat_geom
         if i is None:
             return None
-        lo, hi = self.geoms[i].world_aabb
-        return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+        lo, hi = self.seat_area
+        c = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
+        w = self.pos + self.rot @ c
+        return np.array([w[0], w[1], self.seat_z])
 
     @property
     def seat_forward(self) -> np.ndarray | None:
