@@ -22,6 +22,7 @@ import trimesh
 from scipy.spatial import ConvexHull
 
 from mjcf_scenes.errors import SceneError
+from mjcf_scenes.seats import free_seat_area, seat_geom_index
 
 GEOM_KINDS = ("box", "sphere", "capsule", "cylinder", "mesh")
 SEAT_KINDS = ("chair", "armchair", "stool", "sofa", "bench")
@@ -344,57 +345,21 @@ class SceneObject:
 
     @cached_property
     def seat_geom(self) -> int | None:
-        """Index of the seat geom: the one named NAME.seat, else for seats the geom with the
-        largest horizontal area whose top is 0.25-0.65 m above the floor (on a tie, within 1 %,
-        the higher one: a cushion block on a base block of the same size); None otherwise.
-        Chosen in the object's own frame, so the choice survives any rigid motion."""
+        """Index of the seat geom: the one named NAME.seat, else for seats the one chosen by
+        ``mjcf_scenes.seats.seat_geom_index`` (largest horizontal area with its top 0.25-0.65 m
+        above the floor, the higher on a tie). Chosen in the object's own frame, so the choice
+        survives any rigid motion."""
         named = self._role_geom("seat")
         if named is not None or not self.is_seat:
             return named
-        best, key = None, (0.0, 0.0)
-        lift = self.pos[2] - self.floor_z
-        for i, (lo, hi) in enumerate(self._local_boxes):
-            a = float(np.prod(hi[:2] - lo[:2]))
-            if not 0.25 <= hi[2] + lift <= 0.65 or a <= 1e-9:
-                continue
-            if best is None or a > key[0] * 1.01 or (a >= key[0] * 0.99 and hi[2] > key[1] + 1e-6):
-                best, key = i, (max(a, key[0]), float(hi[2]))
-        return best
-
-    SEAT_COVER_MIN = 0.05  # m: a back or arm block covering more of the seat than this is cut out
+        return seat_geom_index(self._local_boxes, float(self.pos[2] - self.floor_z))
 
     @cached_property
     def seat_area(self) -> np.ndarray | None:
-        """(2, 2) object-frame xy bounds (lo, hi) of the free seat: the seat geom's top face
-        minus the blocks that rise above it (the back and arms of a sofa built from solid
-        blocks), each cut from the side it covers when it covers more than SEAT_COVER_MIN."""
+        """(2, 2) object-frame xy bounds (lo, hi) of the free seat (``mjcf_scenes.seats``:
+        the seat geom's top face minus the back and arm blocks of a solid sofa)."""
         i = self.seat_geom
-        if i is None:
-            return None
-        lo, hi = self._local_boxes[i, 0, :2].copy(), self._local_boxes[i, 1, :2].copy()
-        top = self._local_boxes[i, 1, 2]
-        for j, (blo, bhi) in enumerate(self._local_boxes):
-            if j == i or bhi[2] < top + 0.02 or blo[2] > top + 0.5:
-                continue
-            olo, ohi = np.maximum(lo, blo[:2]), np.minimum(hi, bhi[:2])
-            if np.any(ohi - olo <= 1e-9):
-                continue
-            # the cut that keeps the larger free rectangle (one axis, one side)
-            cuts = []
-            for ax in (0, 1):
-                if ohi[ax] - olo[ax] < self.SEAT_COVER_MIN:
-                    continue
-                for side in (0, 1):
-                    nlo, nhi = lo.copy(), hi.copy()
-                    if side == 0:
-                        nlo[ax] = ohi[ax]
-                    else:
-                        nhi[ax] = olo[ax]
-                    if np.all(nhi - nlo > 0.1):
-                        cuts.append((float(np.prod(nhi - nlo)), nlo, nhi))
-            if cuts:
-                _, lo, hi = max(cuts, key=lambda c: c[0])
-        return np.stack([lo, hi])
+        return None if i is None else free_seat_area(self._local_boxes, i)
 
     @property
     def seat_z(self) -> float | None:
