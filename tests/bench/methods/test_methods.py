@@ -29,8 +29,9 @@ DATA = Path(__file__).resolve().parent / "data"
 
 def _bench(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(DATA)]))
-    return subprocess.run([sys.executable, "-m", "bench", *args], capture_output=True, text=True,
-                          timeout=300, cwd=cwd, env=env)
+    # -q: no notices (the first run's "compiling kernels" line), so stderr holds only the faults
+    return subprocess.run([sys.executable, "-m", "bench", *args, "-q"], capture_output=True,
+                          text=True, timeout=300, cwd=cwd, env=env)
 
 
 def _frames_flags(path: Path) -> list[str]:
