@@ -16,7 +16,15 @@ import numpy as np
 
 from adapter.config import AdapterConfig
 from adapter.kinematics import KinematicModel
-from adapter.solver import solve_stage_clear
+from adapter.solver import (
+    ClearanceTerms,
+    LMSettings,
+    PointTerms,
+    ReachTerms,
+    Regularisation,
+    Unknowns,
+    solve_stage_clear,
+)
 from adapter.stages import LIMB_NAMES, BodyJoints, Workspace
 from adapter.targets import SceneDistances, surface_normals
 
@@ -57,9 +65,8 @@ class LimbClearance:
         self.need = np.array(need, dtype=float)
         self.limb = np.array(limb, dtype=np.int64)
         self._pt_eff = np.zeros(2, dtype=np.int64)
-        self._empty_i = np.zeros(0, dtype=np.int64)
-        self._empty_v = np.zeros(0)
-        self._empty_p = np.zeros((0, 3))
+        self._no_reach = ReachTerms(np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0),
+                                    np.zeros(0))
 
     def _hinges(self, ws: Workspace, lo: np.ndarray, hi: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -132,12 +139,12 @@ class LimbClearance:
                     xk, xp = np.zeros(6), np.zeros(6)
                     tgt = np.stack([ws.pos[eff]] * 2)
                     sw, tw = np.array([math.sqrt(cfg.lambda_o_limb), 0.0]), 0.0
-                solve_stage_clear(km.parents, km.offsets, km.ancestor, root, ws.Rl_b, jk, False,
-                                  self._pt_eff, tgt, sw, self._empty_i, self._empty_p,
-                                  self._empty_v, self._empty_v, self.joint[idx[sel]],
-                                  self.offset[idx[sel]], nrm[sel], b[sel],
-                                  np.full(int(sel.sum()), w), reg, tw, xp, cfg.max_iter_limb,
-                                  cfg.solver_tol, xk, ws.Rl, ws.pos, ws.Rw, ws.info)
+                hinges_k = ClearanceTerms(self.joint[idx[sel]], self.offset[idx[sel]], nrm[sel],
+                                          b[sel], np.full(int(sel.sum()), w))
+                solve_stage_clear(km.chain, Unknowns(root, ws.Rl_b, jk, False),
+                                  PointTerms(self._pt_eff, tgt, sw), self._no_reach, hinges_k,
+                                  Regularisation(reg, tw, xp),
+                                  LMSettings(cfg.max_iter_limb, cfg.solver_tol), xk, ws.out)
                 if x_prev is not None:
                     ws.x_limb[k] = xk
                 if flags is not None and f"clear_{LIMB_NAMES[k]}" not in flags:

@@ -9,10 +9,20 @@ All functions write into preallocated arrays: nothing big is allocated per frame
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 from adapter.motion.skeleton import Skeleton
+
+
+class Chain(NamedTuple):
+    """The skeleton's kinematic arrays as the numba solver takes them (``KinematicModel.chain``)."""
+
+    parents: np.ndarray   # (J,) int64, -1 for the root, parents first
+    offsets: np.ndarray   # (J, 3) m, bone offsets in the parent frame
+    ancestor: np.ndarray  # (J, J) bool, [a, j] True when a rotation of a moves j
 
 
 @njit(cache=True)
@@ -158,6 +168,7 @@ class KinematicModel:
                 anc[a, j] = True
                 a = int(self.parents[a])
         self.ancestor = anc
+        self.chain = Chain(self.parents, self.offsets, anc)
         # Rest-pose world positions (identity rotations): for tips and limb lengths.
         self.rest_pos = np.zeros((J, 3))
         for j in range(1, J):

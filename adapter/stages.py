@@ -22,7 +22,17 @@ import numpy as np
 
 from adapter.config import AdapterConfig
 from adapter.kinematics import KinematicModel, fk_into
-from adapter.solver import solve_limbs, solve_stage
+from adapter.solver import (
+    LimbTerms,
+    LMSettings,
+    PointTerms,
+    PoseBuffers,
+    ReachTerms,
+    Regularisation,
+    Unknowns,
+    solve_limbs,
+    solve_stage,
+)
 from adapter.targets import forward_axis_local
 
 LIMB_NAMES = ("lhand", "rhand", "lfoot", "rfoot")  # limbs named by their end effector
@@ -79,6 +89,7 @@ class Workspace:
     the limb stage ``Rl_pre``; solver info (3,). Warm starts (the previous frame's solutions):
     ``x_root`` (3,), ``x_spine`` (3 per spine variable), ``x_limb`` (4, 6); the limb stage's
     ``limb_targets`` (4, 2, 3), ``limb_sw`` (4, 2), ``limb_active`` (4,), ``limb_info`` (4, 3).
+    ``out`` / ``out_limb`` name the solver's output buffers (Rl, pos, Rw, info / scratch info).
     """
 
     def __init__(self, n_joints: int, n_spine_vars: int) -> None:
@@ -103,6 +114,8 @@ class Workspace:
         self.x_root = np.zeros(3)
         self.x_spine = np.zeros(3 * n_spine_vars)
         self.x_limb = np.zeros((4, 6))
+        self.out = PoseBuffers(self.Rl, self.pos, self.Rw, self.info)
+        self.out_limb = PoseBuffers(self.Rl, self.pos, self.Rw, np.zeros(3))
 
     def clear_warm_starts(self) -> None:
         """Forget the previous frame's solutions (a new stream, or a teleport accepted)."""
@@ -151,10 +164,11 @@ def root_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
     rc_sw = np.sqrt(lr * np.array([omega[1], omega[2], omega[3], omega[4],
                                    1.0 - omega[3], 1.0 - omega[4]]))
     x_prev = ws.x_root.copy()
-    solve_stage(km.parents, km.offsets, km.ancestor, root_init, ws.Rl_init, ws.empty_i, True,
-                pt_joint, pt_target, pt_sw, joints.reach_base, rc_target, rc_len, rc_sw, 0.0, tmp,
-                x_prev, cfg.max_iter_root, cfg.solver_tol, ws.x_root, ws.Rl, ws.pos, ws.Rw,
-                ws.info)
+    solve_stage(km.chain, Unknowns(root_init, ws.Rl_init, ws.empty_i, True),
+                PointTerms(pt_joint, pt_target, pt_sw),
+                ReachTerms(joints.reach_base, rc_target, rc_len, rc_sw),
+                Regularisation(0.0, tmp, x_prev), LMSettings(cfg.max_iter_root, cfg.solver_tol),
+                ws.x_root, ws.out)
     info = ws.info
     return root_init + ws.x_root, (float(info[1]), float(info[2])), int(info[0])
 
@@ -179,11 +193,12 @@ def spine_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: 
         ws.Rl[:] = ws.Rl_init
         return (0.0, 0.0), 0
     x_prev = ws.x_spine.copy()
-    solve_stage(km.parents, km.offsets, km.ancestor, root1, ws.Rl_init, joints.spine_vars, False,
-                ws.empty_i, ws.empty_p, ws.empty_v, joints.reach_base[:2],
-                np.stack([targets_O[1], targets_O[2]]), joints.arm_len.copy(), rc_sw_s,
-                math.sqrt(lp_spine), tmp, x_prev, cfg.max_iter_spine, cfg.solver_tol,
-                ws.x_spine, ws.Rl, ws.pos, ws.Rw, ws.info)
+    solve_stage(km.chain, Unknowns(root1, ws.Rl_init, joints.spine_vars, False),
+                PointTerms(ws.empty_i, ws.empty_p, ws.empty_v),
+                ReachTerms(joints.reach_base[:2], np.stack([targets_O[1], targets_O[2]]),
+                           joints.arm_len, rc_sw_s),
+                Regularisation(math.sqrt(lp_spine), tmp, x_prev),
+                LMSettings(cfg.max_iter_spine, cfg.solver_tol), ws.x_spine, ws.out)
     return (float(ws.info[1]), float(ws.info[2])), int(ws.info[0])
 
 
@@ -220,9 +235,9 @@ def limb_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
     x_limb_prev = ws.x_limb.copy()
     if cfg.limb_clearance:
         ws.Rl_pre[:] = ws.Rl
-    solve_limbs(km.parents, km.offsets, km.ancestor, root1, ws.Rl, joints.limb_joints,
-                joints.effectors, tgt, sw, active, reg, tmp, ws.x_limb, x_limb_prev,
-                cfg.max_iter_limb, cfg.solver_tol, ws.Rl_b, ws.pos, ws.Rw, linfo)
+    solve_limbs(km.chain, root1, LimbTerms(joints.limb_joints, joints.effectors, tgt, sw, active),
+                reg, tmp, ws.x_limb, x_limb_prev, LMSettings(cfg.max_iter_limb, cfg.solver_tol),
+                ws.Rl_b, ws.out_limb, linfo)
     fk_into(km.parents, km.offsets, root1, ws.Rl, ws.pos, ws.Rw)
     energy = (float(linfo[:, 1].sum()), float(linfo[:, 2].sum()))
     return energy, int(linfo[:, 0].sum()), x_limb_prev

@@ -21,7 +21,15 @@ from adapter.kinematics import (
 from adapter.motion.rotations import quat_to_mat, rotvec_to_mat, rotvec_to_quat
 from adapter.motion.skeleton import Skeleton, fk
 from adapter.refine import lift_rotation, tip_depths
-from adapter.solver import solve_stage
+from adapter.solver import (
+    LMSettings,
+    PointTerms,
+    PoseBuffers,
+    ReachTerms,
+    Regularisation,
+    Unknowns,
+    solve_stage,
+)
 from adapter.targets import floor_targets, forward_axis_local, user_heading, yaw_between
 
 
@@ -139,9 +147,10 @@ def _solve(km, root0, Rl0, var, use_trans, pts=(), reach=(), reg=0.0, max_iter=3
     x = np.zeros(n) if x0 is None else x0.copy()
     J = km.n_joints
     Rl, pos, Rw, info = np.empty((J, 3, 3)), np.empty((J, 3)), np.empty((J, 3, 3)), np.zeros(3)
-    solve_stage(km.parents, km.offsets, km.ancestor, root0, Rl0, np.array(var, dtype=np.int64),
-                use_trans, pt_joint, pt_target, pt_sw, rc_base, rc_target, rc_len, rc_sw, reg,
-                0.0, np.zeros(n), max_iter, 1e-14, x, Rl, pos, Rw, info)
+    solve_stage(km.chain, Unknowns(root0, Rl0, np.array(var, dtype=np.int64), use_trans),
+                PointTerms(pt_joint, pt_target, pt_sw), ReachTerms(rc_base, rc_target, rc_len, rc_sw),
+                Regularisation(reg, 0.0, np.zeros(n)), LMSettings(max_iter, 1e-14), x,
+                PoseBuffers(Rl, pos, Rw, info))
     return x, pos, info
 
 
