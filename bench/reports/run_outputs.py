@@ -1,4 +1,4 @@
-"""The files of one adaptation run: avatar.bvh, metrics.json, frames.csv and paths.png."""
+"""The files of one adaptation run: avatar.bvh, metrics.json, frames.csv, paths.png and paths.json."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from bench.reports.paths import plot_paths
 
 def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str | os.PathLike,
                   extra: dict | None = None) -> Path:
-    """Write avatar.bvh, metrics.json, frames.csv and paths.png to ``out`` atomically
+    """Write avatar.bvh, metrics.json, frames.csv, paths.png and paths.json to ``out`` atomically
     (a temporary folder beside it, moved into place), so a failed run leaves no partial files."""
 
     out = Path(out)
@@ -33,7 +33,8 @@ def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str |
         _write_frames_csv(result.per_frame, len(result.avatar), result.avatar.fps,
                           tmp / "frames.csv")
         plot_paths(pair, clip.motion.positions(), result.avatar.positions(), roles,
-                   tmp / "paths.png", title=f"{clip.name}: {pair.name}, {result.metrics['method']}")
+                   tmp / "paths.png", title=f"{clip.name}: {pair.name}, {result.metrics['method']}",
+                   per_frame=result.per_frame, fps=result.avatar.fps)
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)
