@@ -73,6 +73,31 @@ def test_adapt_output_round_trips(cmu_dir: Path, tmp_path: Path):
     rows = (out / "frames.csv").read_text().splitlines()
     assert len(rows) == len(avatar) + 1 and rows[0].startswith("frame,time_s")
     assert "importance_root" in rows[0] and "adapter_ms" in rows[0]
+    # contents: the written avatar is the adapter's output on the same clip, frame by frame,
+    # and frames.csv holds its per-frame diagnostics
+    import csv
+
+    from adapter.adapter import Adapter
+    from adapter.motion.roles import roles_for
+    from bench.pipeline import load_clip, load_pair_arg, place_clip
+
+    pair = load_pair_arg("corridor")
+    clip = place_clip(load_clip(str(cmu_dir / "09_01.bvh")), pair, "auto")
+    roles = roles_for(clip.motion.skeleton)
+    want, diags = Adapter(pair, clip.motion.skeleton, roles).run(clip.adapter_input,
+                                                                 return_diagnostics=True)
+    assert avatar.fps == pytest.approx(want.fps) and m["fps"] == pytest.approx(want.fps)
+    assert np.abs(avatar.positions() - want.positions()).max() < 1e-4  # m, BVH text precision
+    table = list(csv.DictReader(rows))
+    for i in (0, len(table) // 2, len(table) - 1):
+        r, d = table[i], diags[i]
+        assert int(r["frame"]) == i and float(r["time_s"]) == pytest.approx(i / want.fps,
+                                                                            abs=1e-4)
+        for k, name in enumerate(("root", "lhand", "rhand", "lfoot", "rfoot")):
+            assert float(r[f"importance_{name}"]) == pytest.approx(d.importance[k], rel=1e-5,
+                                                                   abs=1e-9)
+        assert r["closest_object"] == (d.closest_object or "")
+        assert float(r["adapter_ms"]) > 0
 
 
 def _bad_bvh(tmp_path: Path, cmu_dir: Path) -> Path:

@@ -43,6 +43,23 @@ def test_identity_pair_on_cmu_walk_gives_equal_metrics(cmu_dir):
     assert 0.5 < user["step_length_mean_m"] < 0.9  # a real walk's step
     for v in ev.per_frame.values():
         assert len(v) == len(m)
+    # known values, computed here another way, so a metric bug hitting both sides shows
+    pos, _ = fk(m.skeleton, m.root_pos, m.rotations)
+    w = 4  # 120 fps differenced over 1/30 s
+    h = w / m.fps
+    d3 = np.concatenate([np.diff(pos[o::w], n=3, axis=0) for o in range(w)])
+    d2 = np.concatenate([np.diff(pos[o::w], n=2, axis=0) for o in range(w)])
+    assert user["jerk_mean"] == pytest.approx(np.linalg.norm(d3, axis=-1).mean() / h**3,
+                                              rel=1e-9)
+    assert user["accel_mean"] == pytest.approx(np.linalg.norm(d2, axis=-1).mean() / h**2,
+                                               rel=1e-9)
+    assert user["locomotion_collision_frames"] == 0.0  # the same body cannot add depth
+    room = office.local.room  # an axis-aligned rectangle: distance outside per axis
+    assert len(room) == 4 and set(room[:, 0]) | set(room[:, 1]) <= {0.0, 4.0, 5.0}
+    out = np.linalg.norm(np.maximum(np.maximum(room.min(axis=0) - pos[..., :2],
+                                               pos[..., :2] - room.max(axis=0)), 0.0), axis=-1)
+    assert user["room_exit_frames"] == float((out.max(axis=1) > 0.01).sum()) > 0
+    assert user["room_exit_max_m"] == pytest.approx(out.max(), abs=1e-9)
 
 
 @pytest.fixture(scope="module")
