@@ -48,7 +48,8 @@ TESTS = {
               "tests/bench/evaluation"],  # for --replace mutants of the bench
 }
 # Slow whole-clip tests left out of the mutation runs (they run in the normal suite).
-DESELECT = ("office_clip", "mixamo", "limb_clearance_identity", "run_perf")
+DESELECT = ("office_clip", "mixamo", "limb_clearance_identity", "run_perf", "identity_walk",
+            "rigidly_moved", "generated_walk", "per_object_delta", "contact_clearance_keeps")
 
 _SWAP_CMP = {ast.Lt: (ast.LtE, "<", "<="), ast.LtE: (ast.Lt, "<=", "<"),
              ast.Gt: (ast.GtE, ">", ">="), ast.GtE: (ast.Gt, ">=", ">"),
