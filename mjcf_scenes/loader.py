@@ -6,6 +6,7 @@ world poses are read from MjData after ``mj_kinematics``. MuJoCo is imported ins
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import mujoco
@@ -20,6 +21,15 @@ PAIRS_DIR = Path(__file__).resolve().parent / "pairs"
 _GEOM_KIND = {2: "sphere", 3: "capsule", 5: "cylinder", 6: "box", 7: "mesh"}  # mjtGeom ids
 _MJ_TYPE_NAME = {0: "plane", 1: "hfield", 4: "ellipsoid", 8: "sdf"}
 ROOM_TOL = 1e-6  # m: a site on the room boundary counts as inside
+
+
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings as Python warnings: by default MuJoCo appends them to MUJOCO_LOG.TXT in
+    the current folder, a file in the user's folder that this program did not mean to write."""
+    warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 
 def _one_line(msg: str) -> str:

@@ -419,3 +419,18 @@ def test_mesh_geom_through_mujoco_matches_box(tmp_path: Path) -> None:
     P = o.pos + RNG.uniform(-0.5, 1.2, (200, 3))
     np.testing.assert_allclose(o.signed_distance(P), box.signed_distance(P), atol=1e-6)
     assert o.top_z == pytest.approx(1.0)
+
+
+def test_mujoco_warnings_become_python_warnings_not_a_log_file(tmp_path, monkeypatch) -> None:
+    """MuJoCo writes its warnings to MUJOCO_LOG.TXT in the current folder unless a handler is
+    set; the loader sets one, so a bad scene never leaves a file in the user's folder."""
+    import mujoco
+
+    import mjcf_scenes.loader  # noqa: F401 - installs the handler
+
+    monkeypatch.chdir(tmp_path)
+    xml = '<mujoco><worldbody><geom type="sphere" size="nan"/></worldbody></mujoco>'
+    with pytest.warns(RuntimeWarning, match="MuJoCo: XML contains a 'NaN'"):
+        with pytest.raises(ValueError):
+            mujoco.MjModel.from_xml_string(xml)
+    assert list(tmp_path.iterdir()) == []
