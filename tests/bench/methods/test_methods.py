@@ -51,7 +51,7 @@ def walk(cmu_dir):
 def test_builtins_are_registered_as_entry_points_in_pyproject():
     table = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["entry-points"]
     group = table[ENTRY_POINT_GROUP]
-    assert {"tps", "affine", "naive"} <= set(group)
+    assert {"tps", "affine", "naive", "mink"} <= set(group)
     assert all(registered()[k] == v for k, v in group.items())
     assert DEFAULT_METHODS == ("tps", "affine", "naive")
     for name in ("tps", "affine", "naive"):
@@ -60,7 +60,7 @@ def test_builtins_are_registered_as_entry_points_in_pyproject():
 
 def test_a_name_that_is_no_method_is_one_line_naming_the_choices():
     with pytest.raises(MethodError, match=r"--method 'tsp': unknown method; registered: "
-                                          r"affine, naive, tps"):
+                                          r"affine, mink, naive, tps"):
         parse_method("tsp")
     with pytest.raises(MethodError, match="expected MODULE:NAME"):
         parse_method("mymod:")
