@@ -38,7 +38,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 # The per-frame path (every adapter module but the package glue) and the metrics.
 MODULE_GLOBS = ("adapter/*.py", "metrics/*.py")
-SKIP_MODULES = {"adapter/__init__.py", "adapter/errors.py", "metrics/__init__.py"}
+SKIP_MODULES = {"adapter/__init__.py", "adapter/errors.py", "adapter/kernels.py",  # not per frame
+                "metrics/__init__.py"}
 # Tests run for a mutant of each package, fastest first (-x stops at the first failure).
 TESTS = {
     "adapter": ["tests/adapter/test_adapter_stages.py", "tests/adapter/test_paper_rules.py",

@@ -51,6 +51,22 @@ def test_config_defaults_are_the_papers() -> None:
     assert c.blend_prev == 0.6 and c.temporal_weight == 0.0 and c.method == "tps"
 
 
+
+def test_project_defaults_are_the_documented_ones() -> None:
+    """The beyond-the-paper defaults config.py documents (and the bench numbers assume)."""
+    c = AdapterConfig()
+    assert (c.blend_ref_fps, c.fps, c.refine, c.blend, c.refine_mode) == (120.0, 120.0, True,
+                                                                          True, "excess")
+    assert (c.max_iter_root, c.max_iter_spine, c.max_iter_limb, c.solver_tol) == (15, 10, 12,
+                                                                                  1e-10)
+    assert (c.refine_eps, c.refine_soft, c.temporal_weight) == (1e-4, 0.01, 0.0)
+    assert (c.contact_clearance, c.keep_user_pose, c.keep_effector_orientation,
+            c.lambda_keep_spine) == (True, True, True, 0.1)
+    assert (c.limb_clearance, c.limb_clearance_margin, c.lambda_clearance,
+            c.limb_clearance_iters) == (False, 0.01, 100.0, 3)
+    assert c.limb_radii == (0.045, 0.04, 0.07, 0.05) and c.delta_overrides == {}
+    assert (c.teleport_distance, c.teleport_accept, c.falloff) == (1.0, 3, "cosine")
+
 def test_blend_weight_is_per_second() -> None:
     c = AdapterConfig()
     assert c.blend_weight(1 / 120) == pytest.approx(0.6)

@@ -279,24 +279,43 @@ def test_teleport_is_held_exactly_until_accepted(walk: Motion, accept: int) -> N
         np.testing.assert_array_equal(outs[i].root_pos, outs[4].root_pos)
 
 
-@pytest.mark.parametrize("bad", ["nan_one", "nan_all", "inf"])
-def test_non_finite_rotations_with_a_finite_root_are_held(walk: Motion, bad: str) -> None:
+@pytest.mark.parametrize("bad", ["nan_one", "nan_all", "inf", "root_one_nan", "root_inf"])
+def test_non_finite_values_in_one_frame_are_held(walk: Motion, bad: str) -> None:
+    """NaN/inf in any one value of a frame (a rotation with a finite root, or one root
+    coordinate with finite rotations): flagged, the last good pose held, the next frame fine."""
     pair = make_pair({"box": ((1.5, 0.5, 0.35), (0.3, 0.3, 0.35), 0.0)}, room_scale=1.1)
     ad = Adapter(pair, walk.skeleton, roles_for(walk.skeleton))
     outs = []
     for i, f in enumerate(walk.slice(0, 12).frames()):
         if i == 6:
-            q = np.array(f.rotations, float)
+            q, r = np.array(f.rotations, float), np.array(f.root_pos, float)
             if bad == "nan_one":
                 q[3, 1] = np.nan
             elif bad == "nan_all":
                 q[:] = np.nan
-            else:
+            elif bad == "inf":
                 q[0, 0] = np.inf
-            f = Frame(f.root_pos, q)
+            elif bad == "root_one_nan":
+                r[1] = np.nan
+            else:
+                r[2] = -np.inf
+            f = Frame(r, q)
         outs.append(ad.step(f, dt=1 / walk.fps))
     assert "nan_input" in outs[6].flags and "held" in outs[6].flags
     np.testing.assert_array_equal(outs[6].rotations, outs[5].rotations)
     np.testing.assert_array_equal(outs[6].root_pos, outs[5].root_pos)
     assert all(np.isfinite(o.rotations).all() and np.isfinite(o.root_pos).all() for o in outs)
     assert outs[7].flags == ()
+
+
+def test_stage_times_are_wall_times_that_add_up(walk: Motion) -> None:
+    """AvatarFrame.time_ms: every stage >= 0, their sum at most the total, the total a few ms."""
+    pair = make_pair({"box": ((1.5, 0.5, 0.35), (0.3, 0.3, 0.35), 0.0)}, room_scale=1.1)
+    _, diags = Adapter(pair, walk.skeleton, roles_for(walk.skeleton)).run(
+        walk.slice(0, 20), return_diagnostics=True)
+    for d in diags[1:]:
+        stages = {k: v for k, v in d.time_ms.items() if k != "total"}
+        assert {"root", "spine", "limbs", "refine", "blend"} <= set(stages)
+        assert all(v >= 0.0 for v in stages.values())
+        assert sum(stages.values()) <= d.time_ms_total + 1e-9
+        assert 0.0 < d.time_ms_total < 1000.0  # a frame's wall time, not a clock reading
