@@ -29,11 +29,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from adapter.errors import ASFError
+from adapter.motion.axes import Y_UP_TO_Z_UP
 from adapter.motion.rotations import mat_to_quat
 from adapter.motion.skeleton import Motion, Skeleton
-
-#: file (x, y, z) -> world (x, -z, y): y-up Acclaim/BVH axes to the project's z-up world.
-Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 INCH_M = 0.0254
 _ROT_DOFS = ("rx", "ry", "rz")
@@ -142,6 +140,8 @@ def read_asf(path: str | Path) -> AsfSkeleton:
         lines = Path(path).read_text().splitlines()
     except OSError as e:
         raise ASFError(f"{path}: cannot read ASF file ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise ASFError(f"{path}: not a text ASF file (byte {e.start} is not UTF-8)") from None
     units = {"mass": 1.0, "length": 1.0, "angle": "deg"}
     root = {"order": None, "axis": "XYZ", "position": np.zeros(3), "orientation": np.zeros(3)}
     name = ""
@@ -167,6 +167,9 @@ def read_asf(path: str | Path) -> AsfSkeleton:
             continue
         if section == ":documentation" or section == ":version" or section == ":skin":
             continue
+        if (len(tok) == 1 and section in (":units", ":root", ":bonedata")
+                and key not in ("begin", "end", "limits")):
+            raise ASFError(f"{path}:{ln}: keyword {key!r} has no value")
         if section == ":units":
             if len(tok) != 2 or key not in units:
                 raise ASFError(f"{path}:{ln}: bad units line {text!r} (want mass|length|angle V)")

@@ -1,12 +1,15 @@
 """Humanoid joint roles: which skeleton joint plays root, spine, neck, head and each limb joint.
 
 The method (paper Sec. 5-8) never needs a fixed hierarchy, only these roles (NOTES.md, "Frames
-and units"). Presets cover the naming schemes we meet; ``roles_for`` picks one from the names.
+and units"). :func:`roles_for` finds them on any humanoid (adapter.motion.role_match: normalised
+names, synonyms, topology); an explicit mapping (``--roles FILE.toml``, or
+``Skeleton.role_names``) overrides any role. The presets below are the naming schemes we know by
+name; a skeleton whose roles carry exactly a preset's names gets that preset's label.
 
-Role keys (used by presets and :func:`roles_from_mapping`): ``root``, ``spine`` (2 or 3 names,
-bottom -> top), ``neck``, ``head``, and per side ``l``/``r`` + ``shoulder`` (upper-arm ball joint),
-``elbow``, ``hand`` (wrist), ``hip`` (femur ball joint), ``knee``, ``foot`` (ankle), optional
-``toe``. Names match after stripping a namespace prefix ("mixamorig:Hips" -> "Hips").
+Role keys: ``root``, ``spine`` (1-5 names, bottom -> top), ``neck``, ``head`` (both optional: a
+rig without them uses the top of the spine), and per side ``l``/``r`` + ``shoulder`` (upper-arm
+ball joint), ``elbow``, ``hand`` (wrist), ``hip`` (femur ball joint), ``knee``, ``foot`` (ankle),
+optional ``toe`` (used for grounding and contacts when present).
 
 Choice for the MotionBuilder-style CMU files (75_*.bvh), whose ``LowerBack``, ``Neck``,
 ``LeftShoulder``/``RightShoulder`` and ``LHipJoint``/``RHipJoint`` have zero OFFSET: roles name
@@ -21,12 +24,22 @@ of the neck; it rotates ``Neck1`` and ``Head``). The clavicle joints ``LeftShoul
 
 from __future__ import annotations
 
+import difflib
+import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from adapter.errors import RolesError
+from adapter.motion.role_match import (
+    SYNONYMS,
+    Matcher,
+    given_names,
+    limb_by_lengths,
+    side_by_geometry,
+    topology_limbs,
+)
 from adapter.motion.skeleton import Skeleton
 
 KEY_JOINTS = ("root", "lhand", "rhand", "lfoot", "rfoot")
@@ -34,6 +47,9 @@ SIDED = ("shoulder", "elbow", "hand", "hip", "knee", "foot")
 REQUIRED_ROLES = ("root", "spine", "neck", "head") + tuple(
     f"{s}{r}" for r in SIDED for s in "lr")
 OPTIONAL_ROLES = ("ltoe", "rtoe")
+#: Keys of ``inspect --json``'s "roles" (null when absent).
+REPORT_ROLES = ("root", "spine", "head", "lhand", "rhand", "lfoot", "rfoot", "ltoe", "rtoe")
+SPINE_LENGTH = (1, 5)
 
 Pair = tuple[int, int]
 
@@ -54,6 +70,8 @@ class Roles:
     foot: Pair
     toe: Pair | None
     preset: str
+    has_head: bool = True  # False: ``head`` (and maybe ``neck``) is the top of the spine
+    has_neck: bool = True
 
     def key_joints(self) -> np.ndarray:
         """Indices of :data:`KEY_JOINTS`, in that order: root, lhand, rhand, lfoot, rfoot."""
@@ -68,12 +86,20 @@ class Roles:
         """Role key -> joint name(s) in ``skeleton`` (for reports and error messages)."""
         n = skeleton.names
         out: dict[str, str | tuple[str, ...]] = {
-            "root": n[self.root], "spine": tuple(n[j] for j in self.spine),
-            "neck": n[self.neck], "head": n[self.head]}
+            "root": n[self.root], "spine": tuple(n[j] for j in self.spine)}
+        if self.has_neck:
+            out["neck"] = n[self.neck]
+        if self.has_head:
+            out["head"] = n[self.head]
         for r in SIDED + (("toe",) if self.toe is not None else ()):
             pair = getattr(self, r)
             out[f"l{r}"], out[f"r{r}"] = n[pair[0]], n[pair[1]]
         return out
+
+    def report(self, skeleton: Skeleton) -> dict[str, str | list[str] | None]:
+        """:data:`REPORT_ROLES` -> joint name(s), None when absent (``inspect --json``)."""
+        n = self.names(skeleton)
+        return {k: (list(n[k]) if k == "spine" else n.get(k)) for k in REPORT_ROLES}  # type: ignore
 
 
 def _sided(left: str, right: str, names: Sequence[str]) -> dict[str, str]:
@@ -107,44 +133,192 @@ PRESETS: dict[str, dict[str, str | tuple[str, ...]]] = {
 }
 
 
+PRESETS |= {
+    # Biovision-era names: LeftShoulder is the upper arm, LeftHip the femur ball joint.
+    "biovision": {"root": "Hips", "spine": ("Chest", "Chest2"), "neck": "Neck", "head": "Head",
+                  **_sided("Left", "Right",
+                           ("Shoulder", "Elbow", "Wrist", "Hip", "Knee", "Ankle")),
+                  "ltoe": "LeftToe", "rtoe": "RightToe"},
+    # MakeHuman / lowercase names.
+    "makehuman": {"root": "hip", "spine": ("abdomen", "chest"), "neck": "neck", "head": "head",
+                  **_sided("l", "r", ("shoulder", "elbow", "hand", "thigh", "shin", "foot")),
+                  "ltoe": "ltoe", "rtoe": "rtoe"},
+}
+
+
+def _label(skeleton: Skeleton, roles: Roles, how: str) -> str:
+    """A preset's name when the roles carry exactly its joint names (namespaces aside)."""
+    found = {k: (tuple(_bare(x) for x in v) if isinstance(v, tuple) else _bare(v))
+             for k, v in roles.names(skeleton).items()}
+    for name, mapping in PRESETS.items():
+        if all(found.get(k) == (tuple(v) if not isinstance(v, str) else v)
+               for k, v in mapping.items() if k in REQUIRED_ROLES):
+            return name
+    return how
+
+
 def _bare(name: str) -> str:
     """Joint name without a namespace prefix ("mixamorig:Hips" -> "Hips")."""
-    return name.rsplit(":", 1)[-1]
+    return re.split(r"[:|]", name)[-1]
 
 
-def _required_names(mapping: Mapping[str, str | Sequence[str]]) -> list[str]:
-    out: list[str] = []
-    for role in REQUIRED_ROLES:
-        v = mapping[role]
-        out.extend([v] if isinstance(v, str) else list(v))
-    return out
+def roles_for(skeleton: Skeleton, given: Mapping[str, str | Sequence[str]] | None = None
+              ) -> Roles:
+    """Roles of any humanoid ``skeleton`` (adapter.motion.role_match), checked.
 
-
-def roles_for(skeleton: Skeleton) -> Roles:
-    """Roles of ``skeleton`` from the first preset whose joint names it all has.
-
-    RolesError when none fits, naming the closest preset and the joint names it misses.
+    ``given`` (else ``skeleton.role_names``) maps role keys to joint names and wins over what
+    the names and topology say. RolesError lists, per missing role, the nearest joint names.
     """
-    present = {_bare(n) for n in skeleton.names}
-    misses: list[tuple[int, str, list[str]]] = []
-    for name, mapping in PRESETS.items():
-        missing = [n for n in _required_names(mapping) if n not in present]
-        if not missing:
-            return roles_from_mapping(skeleton, mapping, preset=name, optional_missing_ok=True)
-        misses.append((len(missing), name, missing))
-    best = min(misses)  # fewest missing; ties by preset name
-    raise RolesError(f"skeleton with {skeleton.n_joints} joints ({', '.join(skeleton.names[:4])}"
-                     f", ...) fits no humanoid preset; closest {best[1]!r} lacks joints "
-                     f"{', '.join(best[2])}")
+    if given is None and getattr(skeleton, "role_names", ()):
+        given = dict(skeleton.role_names)
+    return _resolve(skeleton, dict(given or {}))
+
+
+def _resolve(skel: Skeleton, given: dict) -> Roles:
+    unknown = sorted(set(given) - set(REQUIRED_ROLES) - set(OPTIONAL_ROLES))
+    if unknown:
+        raise RolesError(f"unknown roles {', '.join(unknown)} (known: "
+                         f"{', '.join(REQUIRED_ROLES + OPTIONAL_ROLES)})")
+    try:
+        g = given_names(skel, given)
+    except KeyError as e:
+        role, name = e.args[0]
+        m = Matcher(skel)
+        near = difflib.get_close_matches(name, list(skel.names), n=3, cutoff=0.4)
+        raise RolesError(f"role {role}: no joint named {name!r} (nearest: "
+                         f"{', '.join(near) or 'none'})") from None
+    m = Matcher(skel)
+    how = "given" if given else "names"
+    hands = [g.get(f"{s}hand") for s in "lr"]
+    feet = [g.get(f"{s}foot") for s in "lr"]
+    for k, s in enumerate("lr"):
+        hands[k] = hands[k] if hands[k] is not None else next(iter(m.named("hand", s)), None)
+        feet[k] = feet[k] if feet[k] is not None else next(iter(m.named("foot", s)), None)
+    if None in hands or None in feet:
+        hands, feet, how = _by_topology(m, hands, feet)
+    root = int(g.get("root", 0))
+    chest = int(g["spine"][-1]) if "spine" in g else _lca(skel, hands[0], hands[1])
+    spine = tuple(int(j) for j in g["spine"]) if "spine" in g else tuple(
+        _between(skel, root, chest))
+    if not spine:
+        raise RolesError(f"the hands {skel.names[hands[0]]!r} and {skel.names[hands[1]]!r} "
+                         f"branch at the root {skel.names[root]!r}: no spine between; pass "
+                         "--roles FILE.toml")
+    limb: dict[str, list[int]] = {r: [0, 0] for r in SIDED}
+    toes: list[int | None] = [None, None]
+    for k, s in enumerate("lr"):
+        limb["hand"][k], limb["foot"][k] = hands[k], feet[k]
+        for mid, end, stop in (("elbow", "hand", chest), ("shoulder", "elbow", chest),
+                               ("knee", "foot", root), ("hip", "knee", root)):
+            j = g.get(f"{s}{mid}")
+            if j is None:
+                j = m.nearest_ancestor(limb[end][k], mid, stop)
+            if j is None:
+                j = int(skel.parents[limb[end][k]])
+            limb[mid][k] = int(j)
+        t = g.get(f"{s}toe")
+        if t is None:
+            named = m.named("toe", within=feet[k])
+            kids = skel.children(feet[k])
+            t = named[0] if named else (kids[0] if len(kids) == 1 else None)
+        toes[k] = t
+    arms = {j for k in (0, 1) for j in skel.chain(hands[k])}
+    head, neck, has_head, has_neck = _head_neck(m, chest, arms, g)
+    toe = (int(toes[0]), int(toes[1])) if None not in toes else None
+    if ("ltoe" in given) != ("rtoe" in given):
+        raise RolesError("give both ltoe and rtoe, or neither")
+    roles = Roles(root=root, spine=spine, neck=neck, head=head,
+                  **{r: (int(limb[r][0]), int(limb[r][1])) for r in SIDED}, toe=toe,
+                  preset=how, has_head=has_head, has_neck=has_neck)
+    _check_chains(skel, roles)
+    return replace(roles, preset=_label(skel, roles, how))
+
+
+def _by_topology(m: Matcher, hands: list, feet: list) -> tuple[list[int], list[int], str]:
+    """Hands and feet the names did not give, from the branch structure (see role_match)."""
+    skel = m.skel
+    try:
+        legs, arms, _ = topology_limbs(m)
+        ends: dict[str, list[int]] = {}
+        for what, starts in (("hand", arms), ("foot", legs)):
+            found = []
+            for b in starts:
+                named = m.named(what, within=b)
+                found.append(named[0] if named else limb_by_lengths(skel, m.limb_path(b))[2])
+            sides = [m.split[j][0] for j in found]
+            if sides == ["r", "l"]:
+                found = found[::-1]
+            elif sides != ["l", "r"]:
+                feet_pair = (feet[0], feet[1]) if None not in feet else None
+                if not side_by_geometry(skel, found[0], found[1], feet_pair):
+                    found = found[::-1]
+            ends[what] = found
+    except ValueError as e:
+        missing = [f"{s}{r}" for r, v in (("hand", hands), ("foot", feet))
+                   for s, j in zip("lr", v, strict=True) if j is None]
+        near = "; ".join(f"{r}: nearest {', '.join(m.nearest_names(r[1:])) or 'none'}"
+                         for r in missing)
+        raise RolesError(f"skeleton with {skel.n_joints} joints ({', '.join(skel.names[:4])}, "
+                         f"...): no joints for {', '.join(missing)} by name, and by topology "
+                         f"{e} ({near}); pass --roles FILE.toml") from None
+    hands = [h if h is not None else ends["hand"][k] for k, h in enumerate(hands)]
+    feet = [f if f is not None else ends["foot"][k] for k, f in enumerate(feet)]
+    return hands, feet, "topology"
+
+
+def _head_neck(m: Matcher, chest: int, arms: set[int], g: dict) -> tuple[int, int, bool, bool]:
+    """(head, neck, has_head, has_neck): named, else the chest's non-arm branch, else the
+    spine top (absent)."""
+    skel = m.skel
+    head, neck = g.get("head"), g.get("neck")
+    if head is None:
+        named = [j for j in m.named("head", within=chest) if j not in arms]
+        head = named[0] if named else None
+    if head is None and neck is None:
+        branch = [c for c in m.children[chest] if c not in arms]
+        if branch:
+            path = [max(branch, key=lambda c: m.size[c])]
+            while len(m.children[path[-1]]) == 1:
+                path.append(m.children[path[-1]][0])
+            if len(path) >= 2:
+                head = path[-1]
+            elif m.parts[path[0]] in SYNONYMS["neck"]:
+                neck = path[0]
+            else:
+                head = path[0]
+    if neck is None and head is not None:
+        path = _between(skel, chest, int(head))
+        neck = path[0]
+    if neck is None:
+        named = [j for j in m.named("neck", within=chest) if j not in arms]
+        neck = named[0] if named else None
+    has_head, has_neck = head is not None, neck is not None and neck != head
+    neck = int(neck) if neck is not None else chest
+    head = int(head) if head is not None else neck
+    return head, neck, has_head, has_neck
+
+
+def _lca(skel: Skeleton, a: int, b: int) -> int:
+    ca, cb = skel.chain(a), skel.chain(b)
+    k = 0
+    while k < min(len(ca), len(cb)) and ca[k] == cb[k]:
+        k += 1
+    return ca[k - 1]
+
+
+def _between(skel: Skeleton, top: int, bottom: int) -> list[int]:
+    chain = skel.chain(bottom)
+    return chain[chain.index(top) + 1:] if top in chain else []
 
 
 def roles_from_mapping(skeleton: Skeleton, mapping: Mapping[str, str | Sequence[str]],
                        preset: str = "custom", optional_missing_ok: bool = False) -> Roles:
-    """Roles from {role key: joint name} (``spine``: 2 or 3 names bottom -> top), checked.
+    """Roles from a complete {role key: joint name} mapping, checked (no name matching).
 
-    Checks: every required role given and naming an existing joint, spine length 2-3, and the
-    chains root -> spine -> neck -> head, shoulder -> elbow -> hand, hip -> knee -> foot (-> toe)
-    descend the hierarchy. ``optional_missing_ok`` lets absent toe joints give ``toe=None``.
+    Checks: every required role given and naming an existing joint (exact name or without a
+    namespace), spine length :data:`SPINE_LENGTH`, and the chains root -> spine -> neck -> head,
+    shoulder -> elbow -> hand, hip -> knee -> foot (-> toe) descend the hierarchy.
+    ``optional_missing_ok`` lets absent toe joints give ``toe=None``.
     """
     unknown_roles = sorted(set(mapping) - set(REQUIRED_ROLES) - set(OPTIONAL_ROLES))
     if unknown_roles:
@@ -164,8 +338,10 @@ def roles_from_mapping(skeleton: Skeleton, mapping: Mapping[str, str | Sequence[
         return index[name]
 
     spine_names = mapping["spine"]
-    if isinstance(spine_names, str) or not 2 <= len(spine_names) <= 3:
-        raise RolesError(f"spine must list 2 or 3 joints bottom -> top, got {spine_names!r}")
+    lo, hi = SPINE_LENGTH
+    if isinstance(spine_names, str) or not lo <= len(spine_names) <= hi:
+        raise RolesError(f"spine must list {lo} to {hi} joints bottom -> top, got "
+                         f"{spine_names!r}")
     ix = {r: idx(r, str(mapping[r])) for r in REQUIRED_ROLES if r != "spine"}
     spine = tuple(idx("spine", n) for n in spine_names)
     toe: Pair | None = None
@@ -186,8 +362,12 @@ def roles_from_mapping(skeleton: Skeleton, mapping: Mapping[str, str | Sequence[
 
 
 def _check_chains(skeleton: Skeleton, roles: Roles) -> None:
-    """RolesError unless each role chain goes strictly down the hierarchy."""
-    chains = [("trunk", [roles.root, *roles.spine, roles.neck, roles.head])]
+    """RolesError unless each role chain goes strictly down the hierarchy (an absent neck or
+    head may repeat the joint above it)."""
+    trunk = [roles.root, *roles.spine]
+    trunk += [roles.neck] if roles.has_neck else []
+    trunk += [roles.head] if roles.has_head else []
+    chains = [("trunk", trunk)]
     for s, side in enumerate(("left", "right")):
         chains.append((f"{side} arm", [roles.spine[-1], roles.shoulder[s], roles.elbow[s],
                                        roles.hand[s]]))
@@ -200,4 +380,34 @@ def _check_chains(skeleton: Skeleton, roles: Roles) -> None:
         for a, b in zip(chain[:-1], chain[1:], strict=True):
             if a == b or a not in skeleton.chain(b):
                 raise RolesError(f"{what}: joint {names[b]!r} does not descend from "
-                                 f"{names[a]!r}")
+                                 f"{names[a]!r}; pass --roles FILE.toml")
+    if roles.hand[0] == roles.hand[1] or roles.foot[0] == roles.foot[1]:
+        raise RolesError("left and right hands (or feet) are the same joint")
+
+
+def load_roles_toml(path: str) -> dict[str, str | tuple[str, ...]]:
+    """Role -> joint name(s) from a TOML file (``lhand = "mixamorig:LeftHand"``,
+    ``spine = ["Spine", "Chest"]``); RolesError naming the file and the bad key."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as e:
+        raise RolesError(f"{path}: cannot read roles file ({e.strerror})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise RolesError(f"{path}: not a TOML file ({e})") from None
+    data = data.get("roles", data) if isinstance(data.get("roles"), dict) else data
+    out: dict[str, str | tuple[str, ...]] = {}
+    for k, v in data.items():
+        if k not in REQUIRED_ROLES + OPTIONAL_ROLES:
+            raise RolesError(f"{path}: unknown role {k!r} (known: "
+                             f"{', '.join(REQUIRED_ROLES + OPTIONAL_ROLES)})")
+        if k == "spine" and isinstance(v, list) and v and all(isinstance(x, str) for x in v):
+            out[k] = tuple(v)
+        elif k != "spine" and isinstance(v, str):
+            out[k] = v
+        else:
+            raise RolesError(f"{path}: role {k!r} must be a joint name"
+                             f"{' list' if k == 'spine' else ''}, got {v!r}")
+    return out

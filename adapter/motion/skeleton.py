@@ -27,6 +27,8 @@ class Skeleton:
     ``end_sites`` maps a joint index to the offset of its BVH End Site (a tip: toe, head top,
     finger), which is not a joint but matters for contacts and for writing the file back.
     ``rotation_orders`` keeps each joint's Euler channel order from the source file ("ZXY").
+    ``role_names`` are explicit (role key, joint name(s)) pairs (``--roles FILE.toml``) that
+    adapter.motion.roles.roles_for uses before matching names.
     """
 
     names: tuple[str, ...]
@@ -34,6 +36,7 @@ class Skeleton:
     offsets: np.ndarray  # (J, 3) metres
     end_sites: dict[int, np.ndarray] = field(default_factory=dict)
     rotation_orders: tuple[str, ...] = ()
+    role_names: tuple[tuple[str, str | tuple[str, ...]], ...] = ()
 
     def __post_init__(self) -> None:
         parents = np.asarray(self.parents, dtype=int)
@@ -48,7 +51,8 @@ class Skeleton:
         if np.any(parents[1:] >= np.arange(1, n)):
             raise MotionError("skeleton: every parent must come before its child")
         if len(set(self.names)) != n:
-            raise MotionError("skeleton: joint names must be unique")
+            dup = next(x for x in self.names if self.names.count(x) > 1)
+            raise MotionError(f"skeleton: joint name {dup!r} is used twice; names must be unique")
         object.__setattr__(self, "parents", parents)
         object.__setattr__(self, "offsets", offsets)
         if not self.rotation_orders:

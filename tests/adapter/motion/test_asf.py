@@ -325,3 +325,13 @@ def test_slerp_shortest_arc() -> None:
     mid = slerp(q0, q1, np.array(0.5))
     np.testing.assert_allclose(quat_to_mat(mid), quat_to_mat(rotvec_to_quat([0, 0, 0.2])),
                                atol=1e-12)
+
+
+@pytest.mark.parametrize("keyword", ["id 1", "direction 0 1 0", "order TX TY TZ RX RY RZ",
+                                     "mass 1.0"])
+def test_keyword_line_without_value_is_one_line_naming_file_and_line(tmp_path: Path,
+                                                                     keyword: str) -> None:
+    text = TINY_ASF.replace(keyword, keyword.split()[0], 1)
+    msg = _asf_error(tmp_path, text)
+    line = _line_of(text.replace(keyword.split()[0] + "\n", "@@\n", 1), "@@")
+    assert msg == f"{tmp_path / 'bad.asf'}:{line}: keyword {keyword.split()[0]!r} has no value"

@@ -86,8 +86,9 @@ def test_file_point_maps_to_x_minus_z_y(tmp_path):
     p.write_text(txt)
     m = read_bvh(p, scale=0.02)
     pos = m.positions()[0]
-    # Root OFFSET folds into root_pos: file (1.5, 2.25, 2.25) -> world (1.5, -2.25, 2.25) * s.
-    assert np.allclose(pos[0], 0.02 * np.array([1.5, -2.25, 2.25]))
+    # The root's position channels are its position (the OFFSET is its rest position, not
+    # added, as Blender's importer and pybvh): file (1, 2, 3) -> world (1, -3, 2) * s.
+    assert np.allclose(pos[0], 0.02 * np.array([1, -3, 2]))
     assert np.allclose(pos[1] - pos[0], 0.02 * np.array([3, -7, 5]))
     assert np.allclose(m.skeleton.offsets[0], 0.0)
     assert np.allclose(C_FILE_TO_WORLD @ [3, 5, 7], [3, -7, 5])
@@ -319,3 +320,34 @@ def test_positions_agree_with_pybvh(cmu_dir, cmu_clips):
         idx = [m.skeleton.names.index(n) for n in ref.joint_names]
         ours_in_file_frame = m.positions()[:, idx] @ C_FILE_TO_WORLD / m.info.scale
         assert np.abs(ours_in_file_frame - ref.joint_positions()).max() < 1e-9
+
+
+def test_utf8_byte_order_mark_is_accepted(tmp_path):
+    p = tmp_path / "bom.bvh"
+    p.write_bytes(b"\xef\xbb\xbf" + (DATA / "chain_zxy.bvh").read_bytes())
+    a, b = read_bvh(DATA / "chain_zxy.bvh", scale=S), read_bvh(p, scale=S)
+    assert np.array_equal(a.positions(), b.positions())
+
+
+def test_1500_levels_of_nesting_parse_without_recursion(tmp_path):
+    n = 1500
+    lines = ["HIERARCHY", "ROOT j0", "{", "OFFSET 0 0 0",
+             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for i in range(1, n):
+        lines += [f"JOINT j{i}", "{", "OFFSET 0 -0.1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    lines += ["End Site", "{", "OFFSET 0 -0.1 0", "}"] + ["}"] * n
+    lines += ["MOTION", "Frames: 1", "Frame Time: 0.01",
+              " ".join(["0", "150", "0"] + ["0"] * (3 * n))]
+    p = tmp_path / "deep.bvh"
+    p.write_text("\n".join(lines) + "\n")
+    m = read_bvh(p)  # no humanoid roles: the root above the lowest point, 150 units = cm
+    assert m.skeleton.n_joints == n
+    assert m.positions()[0, -1, 2] == pytest.approx(m.root_pos[0, 2] - (n - 1) * 0.1 * m.info.scale)
+
+
+def test_duplicate_joint_names_name_the_file_line_and_joint(tmp_path):
+    p = tmp_path / "dup.bvh"
+    p.write_text(BASE.replace("JOINT b", "JOINT a"))
+    with pytest.raises(BVHError, match=r"dup\.bvh:10: joint name 'a' is used twice \(first at "
+                                       r"line 6\)"):
+        read_bvh(p, scale=S)

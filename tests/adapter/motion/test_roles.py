@@ -90,13 +90,11 @@ def test_daz_figure_without_toes_has_toe_none():
     assert "ltoe" not in r.names(sk)
 
 
-def test_renamed_joints_give_error_listing_missing_names():
+def test_renamed_joints_are_found_by_synonyms_and_a_mapping_still_works():
     names = dict(PRESETS["cmu_daz"]) | {"lhip": "leftThigh", "rknee": "rightShin"}
     sk = humanoid(names)
-    with pytest.raises(RolesError) as exc:
-        roles_for(sk)
-    msg = str(exc.value)
-    assert "closest 'cmu_daz' lacks joints lThigh, rShin" in msg and "\n" not in msg
+    r = roles_for(sk)
+    assert sk.names[r.hip[0]] == "leftThigh" and sk.names[r.knee[1]] == "rightShin"
     # With an explicit mapping the same skeleton works.
     r = roles_from_mapping(sk, names)
     assert r.preset == "custom" and sk.names[r.hip[0]] == "leftThigh"
@@ -111,8 +109,8 @@ def test_mapping_errors():
         roles_from_mapping(sk, m | {"root": "Pelvis"})
     with pytest.raises(RolesError, match=r"unknown roles tail"):
         roles_from_mapping(sk, m | {"tail": "Hips"})
-    with pytest.raises(RolesError, match=r"spine must list 2 or 3"):
-        roles_from_mapping(sk, m | {"spine": ("Spine",)})
+    with pytest.raises(RolesError, match=r"spine must list 1 to 5"):
+        roles_from_mapping(sk, m | {"spine": ()})
     # Elbow and hand swapped: the arm chain no longer descends the hierarchy.
     with pytest.raises(RolesError, match=r"left arm: joint 'LeftForeArm' does not descend "
                                          r"from 'LeftHand'"):
