@@ -18,9 +18,10 @@ from adapter.mapping.space import SpaceMapping
 from adapter.motion.resample import resample
 from adapter.motion.roles import KEY_JOINTS, roles_for
 from adapter.motion.skeleton import Motion
-from bench.clips.placement import fits_as_is, move_on_floor, place_in_room
+from bench.clips.load import ReadOptions
+from bench.clips.load import load_clip as read_clip
+from bench.clips.placement import check_placement, move_on_floor, place_in_room
 from bench.clips.sanity import ground_motion, inspect_motion
-from bench.clips.sanity import load_clip as read_clip
 from bench.clips.signals import glitches
 from bench.errors import BenchError
 from bench.evaluation.evaluate import evaluate
@@ -40,6 +41,7 @@ class LoadedClip:
     name: str = ""
     notes: dict[str, Any] = field(default_factory=dict)
     stream: Motion | None = None  # the frames as the file gave them, NaNs included, if any
+    info: Any = None  # bench.clips.load.ClipInfo of a file clip (units, axes, the BVH layout)
 
     @property
     def adapter_input(self) -> Motion:
@@ -56,8 +58,8 @@ class AdaptResult:
 
 
 def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None = None,
-              keep_rest: bool = False, ground: bool = True, amc_fps: float = 120.0
-              ) -> LoadedClip:
+              keep_rest: bool = False, ground: bool = True, amc_fps: float = 120.0,
+              options: ReadOptions | None = None) -> LoadedClip:
     """Load a BVH (or AMC with ``asf``) as the adapter's user stream, with labels if beside it.
 
     A rest pose at frame 0 (CMU) is dropped unless ``keep_rest``. The clip's sanity report
@@ -65,6 +67,7 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     bad adapter. ``ground`` shifts a real clip rigidly so its stance feet are on z = 0 (CMU floors
     are off by 2-6 cm, NOTES.md); generated clips (labels beside them) are left as they are.
     An AMC without ``asf`` uses the subject's ASF beside it (``16_11.amc`` -> ``16.asf``).
+    ``options`` (``--unit/--up/--height/--roles``) say how to read the file; None = detect.
     """
 
     path = Path(path)
@@ -75,11 +78,15 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
         if not guess.exists():
             raise BenchError(f"{path}: an AMC file needs --asf SKELETON.asf")
         asf = str(guess)
-    raw, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest, allow_nan=True)
+    raw, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest, allow_nan=True,
+                          options=options or ReadOptions())
     motion, bad = hold_bad_frames(raw)
     stream = raw if bad.any() else None
     notes: dict[str, Any] = {"format": info.fmt, "units": info.units,
+                             "scale_m_per_unit": info.scale, "up_axis": info.up_axis,
                              "first_file_frame": info.first_frame}
+    if info.notes:
+        notes["read_notes"] = list(info.notes)
     if bad.any():
         notes["nan_frames"] = int(bad.sum())
     if not keep_rest and not path.with_suffix(".labels.csv").exists():
@@ -111,7 +118,7 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
         if stream is not None:
             stream = ground_motion(stream, report.floor_z)[0]
         notes["ground_offset_m"] = float(offset)
-    return LoadedClip(motion, labels, path.stem, notes, stream)
+    return LoadedClip(motion, labels, path.stem, notes, stream, info)
 
 
 def hold_bad_frames(motion: Motion) -> tuple[Motion, np.ndarray]:
@@ -133,25 +140,45 @@ def hold_bad_frames(motion: Motion) -> tuple[Motion, np.ndarray]:
 
 
 def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
-    """Move a real clip into the pair's local room when it does not fit there as captured.
+    """Move a real clip into the pair's local room only when it must (bench.clips.placement).
 
-    ``mode``: "auto" (move only if needed), "always", "none". Generated clips (with labels)
-    were made for their room and are never moved.
+    ``mode``: "auto" (move only if the clip leaves the room or passes through furniture it does
+    not rest on), "always", "none". Generated clips (with labels) were made for their room and
+    are never moved. ``notes["placement"]`` records the check and any move (yaw, shift): it
+    goes to metrics.json; the CLI prints it.
     """
 
     if mode == "none" or clip.labels is not None:
         return clip
-    if mode == "auto" and fits_as_is(clip.motion, pair.local):
-        return clip
+    check = check_placement(clip.motion, pair.local)
+    if mode == "auto" and not check.needs_move:
+        notes = dict(clip.notes, placement={"moved": False, "reason": check.reason()})
+        return replace(clip, notes=notes)
     motion, pl = place_in_room(clip.motion, pair.local)
-    notes = dict(clip.notes, placement={"yaw_deg": float(np.degrees(pl.yaw_rad)),
+    notes = dict(clip.notes, placement={"moved": True, "reason": check.reason() if mode == "auto"
+                                        else "--place always",
+                                        "yaw_deg": float(np.degrees(pl.yaw_rad)),
                                         "shift_m": [float(x) for x in pl.shift],
+                                        "pivot_m": [float(x) for x in pl.pivot],
                                         "clearance_m": pl.clearance_m})
     stream = None
     if clip.stream is not None:
 
         stream = move_on_floor(clip.stream, pl.yaw_rad, np.asarray(pl.pivot), np.asarray(pl.shift))
-    return LoadedClip(motion, clip.labels, clip.name, notes, stream)
+    return LoadedClip(motion, clip.labels, clip.name, notes, stream, clip.info)
+
+
+def placement_line(clip: LoadedClip) -> str | None:
+    """The console line of a placement (None when the clip was not checked)."""
+    pl = clip.notes.get("placement")
+    if not pl:
+        return None
+    if not pl["moved"]:
+        return f"placement: kept as captured ({pl['reason']})"
+    x, y = pl["shift_m"]
+    return (f"placement: moved into the local room, turned {pl['yaw_deg']:+.1f} deg about the "
+            f"vertical through ({pl['pivot_m'][0]:.2f}, {pl['pivot_m'][1]:.2f}) m and shifted "
+            f"to ({x:.2f}, {y:.2f}) m ({pl['reason']})")
 
 
 def default_clip() -> tuple[LoadedClip, Any]:
@@ -225,3 +252,34 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
         per_frame[f"importance_{name}"] = imp[:, k]
     per_frame["flags"] = np.array([";".join(d.flags) for d in frames])
     return AdaptResult(avatar, frames, metrics, per_frame)
+
+
+def lined_up(avatar: Motion, clip: LoadedClip) -> tuple[Motion, dict[str, Any]]:
+    """The avatar as a replacement for the input file, frame for frame, and the mapping.
+
+    A BVH input's layout (joint names, hierarchy, units, up axis) is kept; the leading file
+    frames the bench dropped (rest pose, blend-in) are written as the first adapted pose, so
+    avatar.bvh row i is input row i. Other inputs: the avatar as adapted, in centimetres.
+    """
+    lead = int(clip.notes.get("first_file_frame", 0))
+    binfo = getattr(clip.info, "bvh", None) if clip.info is not None else None
+    layout = getattr(binfo, "layout", None)
+    resampled = "resampled_fps" in clip.notes
+    out: dict[str, Any] = {"layout": None, "frames": len(avatar),
+                           "file_frame_of_avatar_frame_0": lead, "filled_leading_frames": 0}
+    if layout is None or avatar.skeleton.names != tuple(layout.joints[i].name
+                                                        for i in layout.kept):
+        out["joints"] = "avatar skeleton, y up, cm"
+        return avatar, out
+    if not resampled and lead > 0:
+        idx = np.concatenate([np.zeros(lead, dtype=int), np.arange(len(avatar))])
+        avatar = Motion(avatar.skeleton, avatar.fps, avatar.root_pos[idx],
+                        avatar.rotations[idx], avatar.source)
+        out["filled_leading_frames"] = lead
+        out["file_frame_of_avatar_frame_0"] = 0
+    out.update(layout=layout, frames=len(avatar), input_frames=int(layout.values.shape[0]),
+               joints="as the input file (names, hierarchy, channels)",
+               scale_m_per_unit=layout.scale, up_axis=layout.up,
+               lines_up=not resampled and len(avatar) == layout.values.shape[0],
+               adapted_file_frames=[lead, lead + len(avatar) - 1 - out["filled_leading_frames"]])
+    return avatar, out

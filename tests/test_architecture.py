@@ -16,8 +16,7 @@ MAX_LINES = 500
 # Modules still over MAX_LINES, each to be split by concept, with the ceiling they may not pass
 # meanwhile; remove an entry when its module is split (the test says so).
 OVERSIZE: dict[str, int] = {
-    "adapter.motion.bvh": 600,
-    "bench.clips.sanity": 600, "bench.studies.sweep": 650,
+    "bench.studies.sweep": 650,
 }
 # Optional dependencies: the only imports allowed inside functions (each with an install hint).
 OPTIONAL = ("ray", "imageio", "matplotlib", "mujoco.egl", "mujoco.osmesa", "optuna", "mink", "pybvh")

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from adapter.motion.skeleton import Skeleton
+from adapter.motion.skeleton import Skeleton, fk
 
 SYNONYMS: dict[str, tuple[str, ...]] = {
     "hand": ("wrist", "hand"),
@@ -168,8 +168,6 @@ def topology_limbs(m: Matcher) -> tuple[list[int], list[int], list[int]]:
 def side_by_geometry(skel: Skeleton, a: int, b: int, feet: tuple[int, int] | None) -> bool:
     """Whether joint ``a`` is on the left of ``b`` in the rest pose (z up), facing from the feet:
     forward = mean foot -> toe direction (else -y, the BVH y-up facing +z read as world -y)."""
-    from adapter.motion.skeleton import fk
-
     rest = np.tile([1.0, 0.0, 0.0, 0.0], (skel.n_joints, 1))
     pos, rot = fk(skel, np.zeros(3), rest)
     fwd = np.array([0.0, -1.0, 0.0])

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
@@ -388,8 +389,6 @@ def _check_chains(skeleton: Skeleton, roles: Roles) -> None:
 def load_roles_toml(path: str) -> dict[str, str | tuple[str, ...]]:
     """Role -> joint name(s) from a TOML file (``lhand = "mixamorig:LeftHand"``,
     ``spine = ["Spine", "Chest"]``); RolesError naming the file and the bad key."""
-    import tomllib
-
     try:
         with open(path, "rb") as f:
             data = tomllib.load(f)

@@ -1,10 +1,14 @@
-"""Put a real clip into a room: a rigid floor transform that keeps the user clear of furniture.
+"""Put a real clip into a room: move it only when it must, keeping the user's contacts.
 
-CMU clips were captured in an empty room, wherever the actor stood. To use one as the user's
-stream in a shipped pair, we move it rigidly on the floor (yaw about z + horizontal shift) so that
-its travel runs along the room's long axis through the room's free space. Candidates are scored by
-the clearance of all joints to the furniture and to the walls; the first candidate with enough
-clearance nearest the room's centre line wins. A rigid floor move changes no metric of the user.
+A clip is left where it is unless it leaves the local room (its pelvis path comes within
+``wall_margin`` of a wall or outside) or passes through furniture it does not touch on purpose
+(:func:`check_placement`): a joint deeper than ``pen_tol`` inside a piece counts as a collision,
+except while that joint rests there, slow for a sustained time and near the surface (a sit on a
+seat, a hand on a top, a foot on a step is a contact, not a collision). Clips captured in an
+empty room (CMU) that do need a move are moved rigidly on the floor (yaw about z + horizontal
+shift) so their travel runs along the room's long axis through its free space: the first
+candidate nearest the room's centre line that is collision-free and clear of the walls wins. A
+rigid floor move changes no metric of the user.
 """
 
 from __future__ import annotations
@@ -15,8 +19,112 @@ import numpy as np
 
 from adapter.motion.rotations import quat_mul, yaw_rotation
 from adapter.motion.skeleton import Motion
+from bench.clips import signals
 from bench.errors import BenchError
 from mjcf_scenes.geometry import polygon_signed_distance
+
+
+@dataclass(frozen=True)
+class PlacementCheck:
+    """Whether a clip can stay where it is in a room, and why not."""
+
+    wall_clearance_m: float  # min inside distance of the pelvis path to the walls (< 0 outside)
+    collision_frames: int  # frames with a joint inside furniture it does not rest on
+    collision: str  # "joint in object at frame N" of the first collision, or ""
+    leaves_room: bool
+
+    @property
+    def needs_move(self) -> bool:
+        return self.leaves_room or self.collision_frames > 0
+
+    def reason(self) -> str:
+        why = []
+        if self.leaves_room:
+            why.append(f"the pelvis path comes {self.wall_clearance_m:+.2f} m from the walls")
+        if self.collision_frames:
+            why.append(f"{self.collision_frames} frames pass through furniture ({self.collision})")
+        return "; ".join(why) or "fits as captured"
+
+
+@dataclass(frozen=True)
+class ContactRule:
+    """When a joint inside furniture is a contact (kept) rather than a collision (moved)."""
+
+    pen_tol: float = 0.005  # m: bone centre lines this deep in furniture collide
+    bone_step: float = 0.03  # m: bones are sampled this densely (a 4 cm table top is not missed)
+    rest_depth: float = 0.12  # m: deepest a resting bone may be (a sit into a cushion)
+    rest_speed: float = 0.3  # m/s: a resting joint is slower than this ...
+    rest_s: float = 0.3  # s: ... for at least this long
+
+
+def _resting(pos: np.ndarray, fps: float, rule: ContactRule) -> np.ndarray:
+    """(F, J) bool: the joint is slow for a sustained run (rigid moves keep this)."""
+    F = pos.shape[0]
+    if F < 2:
+        return np.ones(pos.shape[:2], dtype=bool)
+    v = np.linalg.norm(np.gradient(pos, axis=0), axis=-1) * fps
+    slow = v < rule.rest_speed
+    n = max(1, int(round(rule.rest_s * fps)))
+    out = np.zeros_like(slow)
+    for j in range(slow.shape[1]):
+        for a, b in signals.runs(slow[:, j], n):
+            out[a:b + 1, j] = True
+    return out
+
+
+def _bone_samples(parents: np.ndarray, offsets: np.ndarray, step: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(child joint, parent joint, fraction) of points every ``step`` along each bone."""
+    child, par, frac = [], [], []
+    for j in range(1, len(parents)):
+        n = max(1, int(np.ceil(np.linalg.norm(offsets[j]) / step)))
+        for k in range(1, n + 1):
+            child.append(j)
+            par.append(int(parents[j]))
+            frac.append(k / n)
+    return np.array(child, int), np.array(par, int), np.array(frac)
+
+
+def _collisions(scene, pos: np.ndarray, resting: np.ndarray, rule: ContactRule,
+                samples: tuple[np.ndarray, np.ndarray, np.ndarray]
+                ) -> tuple[np.ndarray, tuple[int, int, int] | None]:
+    """(F,) bool frames where a bone passes through furniture it does not rest on, and
+    (frame, joint, object) of the first one."""
+    F = pos.shape[0]
+    if not scene.objects:
+        return np.zeros(F, dtype=bool), None
+    child, par, frac = samples
+    pts = np.concatenate([pos[:, :1], pos[:, par] + frac[:, None] * (pos[:, child]
+                                                                     - pos[:, par])], axis=1)
+    owner = np.concatenate([[0], child])
+    d = scene.signed_distance(pts.reshape(-1, 3)).reshape(F, pts.shape[1], -1)
+    inside = d < -rule.pen_tol
+    rest = resting[:, owner, None] & (d > -rule.rest_depth)
+    bad = inside & ~rest
+    frames = bad.any(axis=(1, 2))
+    if not frames.any():
+        return frames, None
+    f = int(np.argmax(frames))
+    p, o = (int(x[0]) for x in np.nonzero(bad[f]))
+    return frames, (f, int(owner[p]), o)
+
+
+def check_placement(motion: Motion, scene, wall_margin: float = 0.1, stride: int = 2,
+                    rule: ContactRule = ContactRule()) -> PlacementCheck:
+    """Does the clip, as captured, stay in ``scene``'s room and off furniture it does not rest
+    on? (see the module docstring; frames every ``stride``)."""
+    pos = motion.positions()[::stride]
+    fps = motion.fps / stride
+    sk = motion.skeleton
+    frames, first = _collisions(scene, pos, _resting(pos, fps, rule), rule,
+                                _bone_samples(sk.parents, sk.offsets, rule.bone_step))
+    wall = float(-polygon_signed_distance(motion.root_pos[::stride, :2], scene.room).max())
+    what = ""
+    if first is not None:
+        f, j, o = first
+        what = (f"{motion.skeleton.names[j]} in {list(scene.objects)[o]} at frame "
+                f"{f * stride}")
+    return PlacementCheck(wall, int(frames.sum()) * stride, what, wall < wall_margin)
 
 
 @dataclass(frozen=True)
@@ -65,6 +173,9 @@ def place_in_room(motion: Motion, scene, min_clearance: float = 0.15, wall_margi
     normal = np.array([-axis[1], axis[0]])
     base = np.arctan2(axis[1], axis[0])
     flat = pos.reshape(-1, 3)
+    rule = ContactRule()
+    resting = _resting(pos, motion.fps / stride, rule)
+    samples = _bone_samples(motion.skeleton.parents, motion.skeleton.offsets, rule.bone_step)
     best: tuple | None = None
     for yaw in (base - heading, base + np.pi - heading):
         R = yaw_rotation(yaw)[:2, :2]
@@ -75,7 +186,8 @@ def place_in_room(motion: Motion, scene, min_clearance: float = 0.15, wall_margi
             P = np.column_stack([xy + shift, flat[:, 2]])
             clear = (float(scene.signed_distance(P).min()) if scene.objects else np.inf)
             wall = float(-polygon_signed_distance(rxy + shift, room).max())
-            ok = clear >= min_clearance and wall >= wall_margin
+            ok = wall >= wall_margin and (clear >= min_clearance or not _collisions(
+                scene, P.reshape(pos.shape), resting, rule, samples)[0].any())
             cand = (ok, -abs(off), clear, yaw, shift, wall)
             if best is None or cand[:2] > best[:2] or (cand[:2] == best[:2] and clear > best[2]):
                 best = cand
@@ -85,18 +197,10 @@ def place_in_room(motion: Motion, scene, min_clearance: float = 0.15, wall_margi
     ok, _, clear, yaw, shift, wall = best
     if not ok:
         raise BenchError(
-            f"{motion.source or 'motion'}: no placement in {scene.name} keeps {min_clearance} m "
-            f"from furniture and {wall_margin} m from walls "
-            f"(best: {clear:.2f} m, walls {wall:.2f} m)"
+            f"{motion.source or 'motion'}: does not fit {scene.name}: no rigid move keeps it "
+            f"{wall_margin} m inside the walls and off furniture it does not rest on (best: "
+            f"furniture {clear:.2f} m, walls {wall:.2f} m); fit a pair to the clip with "
+            "`avatar-bench fit-scene --motion CLIP --out DIR/local.xml`"
         )
     moved = move_on_floor(motion, float(yaw), pivot, shift)
     return moved, Placement(float(yaw), tuple(pivot), tuple(shift), clear, wall)
-
-
-def fits_as_is(motion: Motion, scene, min_clearance: float = 0.15, wall_margin: float = 0.3,
-               stride: int = 4) -> bool:
-    """Whether the clip already lies in the room, clear of furniture (no move needed)."""
-    pos = motion.positions()[::stride].reshape(-1, 3)
-    clear = float(scene.signed_distance(pos).min()) if scene.objects else np.inf
-    wall = float(-polygon_signed_distance(motion.root_pos[::stride, :2], scene.room).max())
-    return clear >= min_clearance and wall >= wall_margin

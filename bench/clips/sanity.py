@@ -16,16 +16,17 @@ Frame numbers are the file's own: ``info.first_frame`` is the file frame of moti
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from adapter.errors import AdapterError, MotionError
-from adapter.motion.asf import read_amc, read_asf
-from adapter.motion.bvh import read_bvh
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, Skeleton, end_site_positions, fk
 from bench.clips import signals
+from bench.clips.load import ClipInfo, load_clip
+
+__all__ = ["ClipInfo", "Event", "SanityConfig", "SanityReport", "ground_motion",
+           "inspect_motion", "load_clip"]
 
 
 @dataclass(frozen=True)
@@ -49,19 +50,6 @@ class SanityConfig:
     frozen_deg: float = 1e-4  # a joint whose rotation never moves more than this is frozen
     heading_window_s: float = 0.5  # chord duration (about one step) for the travel direction
     heading_min_speed: float = 0.25  # m/s: slower chords do not define a direction
-
-
-@dataclass(frozen=True)
-class ClipInfo:
-    """Where a Motion came from: path, format, units and the file frame of motion index 0."""
-
-    path: str = ""
-    fmt: str = "memory"  # "amc" | "bvh" | "memory"
-    units: str = "m"
-    scale: float = 1.0  # metres per file length unit
-    first_frame: int = 0
-    notes: tuple[str, ...] = ()
-    translation_drift_m: float = 0.0  # BVH joints' translation channels: max change (m)
 
 
 @dataclass(frozen=True)
@@ -101,6 +89,8 @@ class SanityReport:
     contacts: tuple[Event, ...] = ()
     anomalies: tuple[Event, ...] = ()
     notes: tuple[str, ...] = field(default_factory=tuple)
+    up_axis: str = "y"  # the file's up axis ("y" | "z")
+    roles: dict | None = None  # adapter.motion.roles.REPORT_ROLES -> joint name(s) or None
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -122,7 +112,8 @@ class SanityReport:
             f"clip      {self.path} ({self.fmt})",
             f"frames    {self.frames} at {self.fps:g} fps = {self.duration_s:.2f} s "
             f"(file frames {self.first_frame}-{self.first_frame + self.frames - 1})",
-            f"units     {self.units} (scale {self.scale_m_per_unit:.6g} m/unit)",
+            f"units     {self.units} (scale {self.scale_m_per_unit:.6g} m/unit), "
+            f"{self.up_axis} up",
             f"floor     z = {self.floor_z:+.4f} m -> grounding offset "
             f"{self.grounding_offset_m:+.4f} m",
             f"pelvis    standing {self.standing_pelvis_m:.3f} m, lowest {self.pelvis_min_m:.3f} m "
@@ -136,6 +127,10 @@ class SanityReport:
         lines.append(f"anomalies {len(other)}" + (f" (+ frozen: {', '.join(frozen)})"
                                                    if frozen else ""))
         lines += [f"  {e}" for e in other]
+        if self.roles is not None:
+            r = self.roles
+            lines.insert(2, "roles     " + ", ".join(
+                f"{k} {'/'.join(v) if isinstance(v, list) else (v or '-')}" for k, v in r.items()))
         lines += [f"note      {n}" for n in self.notes]
         return "\n".join(lines)
 
@@ -150,6 +145,7 @@ class _Parts:
 
     root: int
     feet: dict[str, tuple[int, ...]]  # side -> (ankle, toe...) joint indices
+    roles: object  # adapter.motion.roles.Roles, or None (feet/hands by name only)
     hands: dict[str, int]
     hips: dict[str, int] = field(default_factory=dict)
     knees: dict[str, int] = field(default_factory=dict)
@@ -174,12 +170,12 @@ def _parts(skel: Skeleton) -> tuple[_Parts, str]:
             toe = r.toe[k] if r.toe is not None else None
             feet[side] = tuple(j for j in (r.foot[k], toe) if j is not None)
         sides = ("left", "right")
-        return _Parts(r.root, feet, dict(zip(sides, r.hand, strict=True)),
+        return _Parts(r.root, feet, r, dict(zip(sides, r.hand, strict=True)),
                       dict(zip(sides, r.hip, strict=True)), dict(zip(sides, r.knee, strict=True)),
                       dict(zip(sides, r.shoulder, strict=True)),
                       dict(zip(sides, r.elbow, strict=True))), f"roles preset {r.preset}"
-    except (ImportError, AdapterError):
-        pass
+    except AdapterError as e:
+        why = str(e)
     feet: dict[str, list[int]] = {"left": [], "right": []}
     hands: dict[str, int] = {}
     for j, n in enumerate(skel.names):
@@ -190,8 +186,8 @@ def _parts(skel: Skeleton) -> tuple[_Parts, str]:
             hands[s] = j
     if not feet["left"] or not feet["right"]:
         raise MotionError(f"inspect: no foot joints found in skeleton ({', '.join(skel.names)})")
-    return (_Parts(0, {k: tuple(v) for k, v in feet.items()}, hands),
-            "no roles preset for this skeleton: feet/hands by name, joint-range checks skipped")
+    return (_Parts(0, {k: tuple(v) for k, v in feet.items()}, None, hands),
+            f"no humanoid roles ({why}): feet/hands by name, joint-range checks skipped")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -416,6 +412,8 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
     rest_feet = _foot_points(skel, parts, rest_pos[None], rest_rot[None])
     standing = float(rest_pos[parts.root, 2] - min(v[..., 2].min() for v in rest_feet.values()))
     pelvis_h = pos[:, parts.root, 2] - floor
+    # a rest pose need not stand (bones along x): then the pelvis height of standing frames
+    standing = max(standing, float(np.percentile(pelvis_h, 90)) if F else 0.0)
     low = (pelvis_h < cfg.sit_height_ratio * standing) & (signals.speed(pos[:, parts.root], fps)
                                                           < cfg.sit_speed)
     for s, e in signals.runs(low, max(1, int(round(cfg.min_sit_s * fps)))):
@@ -433,7 +431,9 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
         scale_m_per_unit=float(info.scale), floor_z=floor, grounding_offset_m=-floor,
         standing_pelvis_m=standing, pelvis_min_m=float(pelvis_h.min()) if F else 0.0,
         root_path_m=path, heading_change_deg=_heading(xy, fps, cfg),
-        contacts=tuple(contacts), anomalies=tuple(anomalies), notes=tuple(notes))
+        contacts=tuple(contacts), anomalies=tuple(anomalies), notes=tuple(notes),
+        up_axis=info.up_axis,
+        roles=parts.roles.report(skel) if parts.roles is not None else None)
 
 
 def ground_motion(motion: Motion, floor_z: float | None = None) -> tuple[Motion, float]:
@@ -447,75 +447,3 @@ def ground_motion(motion: Motion, floor_z: float | None = None) -> tuple[Motion,
     root[:, 2] -= floor_z
     return (Motion(motion.skeleton, motion.fps, root, motion.rotations.copy(),
                    f"{motion.source} grounded ({-floor_z:+.4f} m)"), -float(floor_z))
-
-
-# ---------------------------------------------------------------------------------------------
-# loading a clip for the CLI
-
-
-def _looks_like_rest_pose(motion: Motion, deg: float = 10.0, ratio: float = 4.0) -> bool:
-    """Frame 0 is a rest/T-pose (CMU BVH) if the largest joint turn from frame 0 to 1 exceeds
-    ``deg`` and ``ratio`` times the 90th percentile of that largest turn between later frames
-    (CMU: 24-89 deg against 3-14 deg)."""
-    if len(motion) < 4:
-        return False
-    q = motion.rotations
-    turn = _quat_angle_deg(q[1:], q[:-1]).max(axis=1)
-    return bool(turn[0] > deg and turn[0] > ratio * np.nanpercentile(turn[1:], 90))
-
-
-def load_clip(path: str | Path, asf: str | Path | None = None, fps: float = 120.0,
-              keep_rest: bool = False, allow_nan: bool = False) -> tuple[Motion, ClipInfo]:
-    """Read an AMC (needs ``asf``; ``fps`` = capture rate) or BVH clip and describe it.
-
-    A BVH whose frame 0 looks like a rest pose (CMU T-pose) has it dropped unless ``keep_rest``;
-    ``ClipInfo.first_frame`` keeps the file's frame numbering. ``allow_nan`` keeps BVH frames
-    with NaN/inf values (the stream consumer holds them) instead of raising."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix == ".amc":
-
-        if asf is None:
-            raise MotionError(f"{p}: an AMC clip needs its skeleton: pass --asf FILE.asf")
-        sk = read_asf(asf)
-        m = read_amc(p, sk, fps)
-        return m, ClipInfo(str(p), "amc", sk.units, sk.metres_per_unit, 1,
-                           (f"AMC has no frame rate: {fps:g} fps assumed",))
-    if suffix == ".bvh":
-
-        m = read_bvh(p, allow_nan=allow_nan)
-        binfo = getattr(m, "info", None)
-        scale = float(binfo.scale) if binfo is not None else _bvh_scale(p, m)
-        unit = f"{binfo.unit}, " if binfo is not None else ""
-        notes = []
-        drift = float(getattr(binfo, "translation_drift", 0.0) or 0.0)
-        if drift > 0:
-            notes.append(f"bone translation channels vary by up to {drift:.4f} m "
-                         "(ignored by the reader: bone lengths are the OFFSETs)")
-        first = 0
-        if not keep_rest and _looks_like_rest_pose(m):
-            m, first = m.drop_first(), 1
-            notes.append("frame 0 is a rest pose: dropped")
-        return m, ClipInfo(str(p), "bvh", f"BVH {unit}1 unit = {scale:.6g} m", scale, first,
-                           tuple(notes), drift)
-    raise MotionError(f"{p}: unknown clip format {suffix!r} (want .amc or .bvh)")
-
-
-def _bvh_scale(path: Path, motion: Motion) -> float:
-    """Metres per file unit the BVH reader applied: first non-zero OFFSET in the file vs. the
-    skeleton's offset of the same joint."""
-    lengths = motion.skeleton.bone_lengths()
-    j = next((i for i in range(1, len(lengths)) if lengths[i] > 0), None)
-    if j is None:
-        return 1.0
-    name = motion.skeleton.names[j]
-    lines = path.read_text().splitlines()
-    for i, ln in enumerate(lines):
-        tok = ln.split()
-        if len(tok) >= 2 and tok[0] in ("JOINT", "ROOT") and tok[1] == name:
-            for nxt in lines[i + 1:i + 4]:
-                t = nxt.split()
-                if t and t[0] == "OFFSET":
-                    raw = float(np.linalg.norm([float(x) for x in t[1:4]]))
-                    return float(lengths[j] / raw) if raw > 0 else 1.0
-    return 1.0

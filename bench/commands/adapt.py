@@ -7,9 +7,10 @@ import sys
 
 from adapter.config import AdapterConfig
 from adapter.motion.roles import roles_for
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.evaluation.tables import format_table
 from bench.methods import fault_exit_code, method_help, parse_method
-from bench.pipeline import adapt_clip, load_clip, load_pair_arg, place_clip
+from bench.pipeline import adapt_clip, load_clip, load_pair_arg, place_clip, placement_line
 from bench.reports.run_outputs import write_outputs
 
 HELP = "adapt a user motion from a pair's local room to its remote room and measure both"
@@ -30,15 +31,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-physics", action="store_true",
                    help="skip the root-residual physics check (mj_inverse), ~0.4 ms/frame")
     p.add_argument("--out", default="out/adapt", help="output folder (default: out/adapt)")
+    add_read_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
     method = parse_method(args.method).name
     config = AdapterConfig.from_toml(args.config) if args.config else AdapterConfig()
-    clip = load_clip(args.motion, asf=args.asf, fps=args.fps)
+    clip = load_clip(args.motion, asf=args.asf, fps=args.fps, options=ReadOptions.from_args(args))
+    for note in clip.notes.get("read_notes", []):
+        print(f"read: {note}")
+    roles = roles_for(clip.motion.skeleton)  # units and roles are checked before placement
     pair = load_pair_arg(args.pair)
     clip = place_clip(clip, pair, args.place)
-    roles = roles_for(clip.motion.skeleton)
+    if (line := placement_line(clip)) is not None:
+        print(line)
     result = adapt_clip(pair, clip, method=method, config=config, roles=roles,
                         physics=not args.no_physics)
     out = write_outputs(result, clip, pair, roles, args.out)

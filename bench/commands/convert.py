@@ -7,6 +7,7 @@ from pathlib import Path
 
 from adapter.motion.bvh import write_bvh
 from adapter.motion.resample import resample
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.clips.sanity import load_clip
 from bench.errors import BenchError
 
@@ -23,6 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="capture rate of the AMC clip, which has no rate field (default: 120, CMU)")
     p.add_argument("--scale", type=float,
                    help="metres per BVH file unit (default: a BVH input's own; 0.01 = cm for AMC)")
+    add_read_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -30,7 +32,8 @@ def run(args: argparse.Namespace) -> int:
 
     if Path(args.out).suffix.lower() != ".bvh":
         raise BenchError(f"convert: --out {args.out}: only .bvh output is supported")
-    motion, info = load_clip(args.clip, asf=args.asf, fps=args.amc_fps, keep_rest=True)
+    motion, info = load_clip(args.clip, asf=args.asf, fps=args.amc_fps, keep_rest=True,
+                             options=ReadOptions.from_args(args))
     scale = args.scale
     if scale is None and info.fmt == "bvh":
         scale = info.scale

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.errors import BenchError
 from bench.spaces.fit_scene import FitConfig, fit_clip
 
@@ -18,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "and user.labels.csv go beside it)")
     p.add_argument("--clearance", type=float, default=0.35,
                    help="walking obstacles: distance from the pelvis path (m, default 0.35)")
+    add_read_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,7 +29,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix != ".xml":
         raise BenchError(f"--out {out}: expected DIR/local.xml")
-    res = fit_clip(args.motion, out, FitConfig(clearance=args.clearance))
+    res = fit_clip(args.motion, out, FitConfig(clearance=args.clearance),
+                   options=ReadOptions.from_args(args))
     print(f"{args.motion}: {len(res.motion)} frames, floor shift {res.floor_shift:+.3f} m")
     for note in res.notes:
         print(f"  note: {note}")

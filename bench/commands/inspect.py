@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.clips.sanity import inspect_motion, load_clip
 
 HELP = "sanity report of a motion clip: floor, grounding, heading, contacts, anomalies"
@@ -18,13 +19,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="capture rate of the AMC clip (default: 120, CMU)")
     p.add_argument("--keep-rest", action="store_true",
                    help="keep a BVH's rest-pose frame 0 (dropped by default when detected)")
-    p.add_argument("--json", metavar="OUT", help="also write the report as JSON to OUT")
+    p.add_argument("--json", metavar="OUT", help="also write the report as JSON to OUT (keys "
+                   "include scale_m_per_unit, up_axis, roles, standing_pelvis_m, root_path_m, "
+                   "frames, fps)")
+    add_read_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
 
 
-    motion, info = load_clip(args.clip, asf=args.asf, fps=args.amc_fps, keep_rest=args.keep_rest)
+    motion, info = load_clip(args.clip, asf=args.asf, fps=args.amc_fps, keep_rest=args.keep_rest,
+                             options=ReadOptions.from_args(args))
     report = inspect_motion(motion, info)
     print(report.format())
     if args.json:

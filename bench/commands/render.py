@@ -8,6 +8,7 @@ from pathlib import Path
 
 from adapter.motion.bvh import read_bvh
 from adapter.motion.roles import roles_for
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.errors import BenchError
 from bench.methods import method_help, parse_method
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
@@ -38,6 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sheet", type=int, metavar="N", default=0,
                    help="also write OUT with .png: a contact sheet of N frames")
     p.add_argument("--out", default="out/render.mp4", help="output .mp4 (or .png for a sheet)")
+    add_read_arguments(p, height_flag="--body-height")
 
 
 def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
@@ -76,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         if not args.pair:
             raise BenchError("render: --pair is required unless --motion default")
-        clip, pair = load_clip(args.motion, asf=args.asf), load_pair_arg(args.pair)
+        clip = load_clip(args.motion, asf=args.asf, options=ReadOptions.from_args(args))
+        pair = load_pair_arg(args.pair)
         clip = place_clip(clip, pair, args.place)
     roles = roles_for(clip.motion.skeleton)
     avatar, source = _avatar_motion(args, clip, pair, roles)

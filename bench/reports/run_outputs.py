@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from adapter.motion.bvh import write_bvh
-from bench.pipeline import AdaptResult, LoadedClip
+from bench.pipeline import AdaptResult, LoadedClip, lined_up
 from bench.reports.paths import plot_paths
 
 
@@ -25,8 +25,10 @@ def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str |
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        write_bvh(result.avatar, tmp / "avatar.bvh")
+        avatar, lineup = lined_up(result.avatar, clip)  # replaces the input frame for frame
+        write_bvh(avatar, tmp / "avatar.bvh", layout=lineup.pop("layout"))
         metrics = dict(result.metrics)
+        metrics["avatar_bvh"] = lineup
         if extra:
             metrics.update(extra)
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))

@@ -8,7 +8,7 @@ import numpy as np
 
 from adapter.motion.roles import KEY_JOINTS
 from adapter.motion.skeleton import Motion, fk
-from bench.clips.sanity import load_clip
+from bench.clips.load import ReadOptions, load_clip
 from bench.clips.signals import glitches, runs, smoothed_speed
 from bench.errors import BenchError
 from bench.spaces.fit_scene.body import _Body, _floor_level, _stances
@@ -188,11 +188,11 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
     return FitResult(grounded, -floor, out_contacts, objects, clearance, notes, ~body.skip)
 
 
-def fit_clip(path: str | Path, out_local: str | Path, config: FitConfig | None = None
-             ) -> FitResult:
-    """Read a clip (BVH; T-pose frame dropped), fit its scene and write the pair folder."""
-
-    motion, _ = load_clip(path)
+def fit_clip(path: str | Path, out_local: str | Path, config: FitConfig | None = None,
+             options: ReadOptions | None = None) -> FitResult:
+    """Read a clip (BVH; T-pose frame dropped; ``options``: units, axes, roles), fit its scene
+    and write the pair folder."""
+    motion, _ = load_clip(path, options=options or ReadOptions())
     if len(motion) < 2:
         raise BenchError(f"{path}: needs at least 2 frames to fit a scene")
     result = fit_scene(motion, config)
