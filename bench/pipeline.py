@@ -7,6 +7,7 @@ table is the number `adapt` writes to metrics.json for the same inputs.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -166,6 +167,27 @@ def place_clip(clip: LoadedClip, pair, mode: str = "auto") -> LoadedClip:
 
         stream = move_on_floor(clip.stream, pl.yaw_rad, np.asarray(pl.pivot), np.asarray(pl.shift))
     return LoadedClip(motion, clip.labels, clip.name, notes, stream, clip.info)
+
+
+def prepare_clip(path: str | os.PathLike, pair, place: str = "auto", asf: str | None = None,
+                 fps: float | None = None, options: ReadOptions | None = None) -> LoadedClip:
+    """A clip file ready for the adapter in ``pair``: the path ``avatar-bench adapt`` takes.
+
+    Reads it (units, up axis and roles detected, or ``options``: ``--unit/--up/--height/--roles``),
+    drops a rest pose and blend-in, grounds it (:func:`load_clip`), checks its roles (RolesError
+    naming the nearest joints) and only then places it in the local room (:func:`place_clip`,
+    ``place`` "auto" | "always" | "none"). Warns (UserWarning) when the prepared user leaves the
+    local room: the maps extrapolate beyond it.
+    """
+    clip = load_clip(path, asf=asf, fps=fps, options=options)
+    roles_for(clip.motion.skeleton)  # roles and units before placement: their errors come first
+    clip = place_clip(clip, pair, place)
+    check = check_placement(clip.motion, pair.local)
+    if check.leaves_room:
+        clip.notes["leaves_local_room"] = check.reason()
+        warnings.warn(f"{path}: the user leaves the local room of {pair.name} "
+                      f"({check.reason()}); the maps extrapolate there", stacklevel=2)
+    return clip
 
 
 def placement_line(clip: LoadedClip) -> str | None:

@@ -46,6 +46,7 @@ from adapter.motion.bvh_parse import (
     parse_hierarchy,
 )
 from adapter.motion.bvh_write import write_bvh
+from adapter.motion.role_match import Matcher
 from adapter.motion.roles import roles_for
 from adapter.motion.rotations import quat_mul, quat_to_mat
 from adapter.motion.skeleton import Frame, Motion, Skeleton
@@ -108,6 +109,22 @@ def body_root(joints: list[Joint] | tuple[Joint, ...]) -> int:
         k = inner[0]
 
 
+def _feet_hub(joints: list[Joint]) -> int:
+    """The lowest common ancestor of the joints named as left and right feet (0 if unnamed):
+    the pelvis, also when a floor root above it has other branches (a camera, a prop)."""
+    names = tuple(j.name for j in joints)
+    skel = Skeleton(names, np.array([j.parent for j in joints]), np.zeros((len(joints), 3)))
+    m = Matcher(skel)
+    feet = [next(iter(m.named("foot", s)), None) for s in "lr"]
+    if None in feet:
+        return 0
+    a, b = skel.chain(feet[0]), skel.chain(feet[1])
+    k = 0
+    while k < min(len(a), len(b)) and a[k] == b[k]:
+        k += 1
+    return a[k - 1]
+
+
 def _single_chain(children: list[list[int]], j: int) -> bool:
     """Whether the subtree of ``j`` never branches (a plain chain, e.g. a one-leg rig)."""
     while children[j]:
@@ -149,7 +166,7 @@ class _Reader:
         sample = np.vstack([b for b in self.buffer if np.isfinite(b).all()])
         t0 = self.ch.translations(first[None])[0]
         # fold the single-child chain above the body only when the body is a humanoid there
-        for k in dict.fromkeys((body_root(self.joints), 0)):
+        for k in dict.fromkeys((_feet_hub(self.joints), body_root(self.joints), 0)):
             self.kept = _subtree(self.joints, k)
             self.chain = sorted(_ancestors(self.joints, k)) + [k]
             file_skel = self._skeleton(t0, 1.0, np.eye(3), role_names)

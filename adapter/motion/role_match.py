@@ -70,6 +70,12 @@ def split_name(name: str) -> tuple[str | None, str]:
         if any(rest == w or (rest.startswith(w) and not rest[len(w):].isalpha())
                for w in _PART_WORDS):
             side, words = words[0][0], [rest, *words[1:]]
+    # a rig prefix without a side word ("Bip01 Head", "Character1_Hips"): the longest tail of
+    # the words that is a part word names the joint
+    for i in range(1, len(words)):
+        tail = "".join(words[i:])
+        if tail in _PART_WORDS or _DIGITS.sub("", tail) in _PART_WORDS:
+            return side, tail
     return side, "".join(words)
 
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from adapter.config import AdapterConfig
 from adapter.motion.roles import roles_for
 from bench.clips.load import ReadOptions, add_read_arguments
 from bench.evaluation.tables import format_table
 from bench.methods import fault_exit_code, method_help, parse_method
-from bench.pipeline import adapt_clip, load_clip, load_pair_arg, place_clip, placement_line
+from bench.pipeline import adapt_clip, load_pair_arg, placement_line, prepare_clip
 from bench.reports.run_outputs import write_outputs
 
 HELP = "adapt a user motion from a pair's local room to its remote room and measure both"
@@ -37,14 +38,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     method = parse_method(args.method).name
     config = AdapterConfig.from_toml(args.config) if args.config else AdapterConfig()
-    clip = load_clip(args.motion, asf=args.asf, fps=args.fps, options=ReadOptions.from_args(args))
+    pair = load_pair_arg(args.pair)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        clip = prepare_clip(args.motion, pair, args.place, asf=args.asf, fps=args.fps,
+                            options=ReadOptions.from_args(args))
     for note in clip.notes.get("read_notes", []):
         print(f"read: {note}")
-    roles = roles_for(clip.motion.skeleton)  # units and roles are checked before placement
-    pair = load_pair_arg(args.pair)
-    clip = place_clip(clip, pair, args.place)
     if (line := placement_line(clip)) is not None:
         print(line)
+    for w in caught:
+        print(f"warning: {w.message}")
+    roles = roles_for(clip.motion.skeleton)
     result = adapt_clip(pair, clip, method=method, config=config, roles=roles,
                         physics=not args.no_physics)
     out = write_outputs(result, clip, pair, roles, args.out)

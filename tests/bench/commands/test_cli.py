@@ -68,10 +68,15 @@ def test_adapt_output_round_trips(cmu_dir: Path, tmp_path: Path):
                  "--out", str(out)]) == 0
     avatar = read_bvh(out / "avatar.bvh")
     m = json.loads((out / "metrics.json").read_text())
-    # file frames from first_file_frame on, adapted one to one (T-pose and blend-in dropped)
-    assert len(avatar) == m["frames"] == 149 - m["clip_notes"]["first_file_frame"]
+    # file frames from first_file_frame on, adapted one to one (T-pose and blend-in dropped);
+    # avatar.bvh lines up with the input: the dropped frames are the first adapted pose
+    lead = m["clip_notes"]["first_file_frame"]
+    assert m["frames"] == 149 - lead and len(avatar) == 149
+    assert m["avatar_bvh"]["filled_leading_frames"] == lead and m["avatar_bvh"]["lines_up"]
+    assert avatar.skeleton.names == read_bvh(cmu_dir / "09_01.bvh").skeleton.names
+    np.testing.assert_allclose(avatar.root_pos[:lead], avatar.root_pos[[lead] * lead])
     rows = (out / "frames.csv").read_text().splitlines()
-    assert len(rows) == len(avatar) + 1 and rows[0].startswith("frame,time_s")
+    assert len(rows) == m["frames"] + 1 and rows[0].startswith("frame,time_s")
     assert "importance_root" in rows[0] and "adapter_ms" in rows[0]
     # contents: the written avatar is the adapter's output on the same clip, frame by frame,
     # and frames.csv holds its per-frame diagnostics
@@ -193,7 +198,8 @@ def test_adapt_keeps_streaming_through_nan_frames(cmu_dir, tmp_path, capsys):
 
     avatar = read_bvh(out / "avatar.bvh")
     assert np.isfinite(avatar.positions()).all()
-    i = held[0]
+    i = held[0] + m["avatar_bvh"]["filled_leading_frames"]  # avatar.bvh row = file frame
+    assert i == 60
     np.testing.assert_allclose(avatar.root_pos[i:i + 3], avatar.root_pos[[i - 1] * 3], atol=1e-6)
 
 

@@ -97,15 +97,16 @@ def test_anomalies_name_the_75_20_foot_flip(corpus) -> None:
 
 def test_pairs_placement_and_fit(corpus) -> None:
     """09_01 (a run) is placed in the corridor; 75_20 (a sit) gets a fitted pair with a chair;
-    16_19 (a 90-degree turn) has no room in the corridor and falls back to its fitted pair."""
+    16_19 (a 90-degree turn, outside the corridor as captured) is moved into it: a rigid move
+    that passes through no furniture is accepted, a 15 cm clearance is only a preference."""
     _, out, rows = corpus
     r = _by_clip(rows)
     assert r["09_01"]["pair"] == "corridor" and r["09_01"]["placement"].startswith("yaw ")
     assert r["75_20"]["pair"] == "fitted" and r["75_20"]["placement"] == "none"
     assert "chair_1 (chair" in r["75_20"]["notes"]
     assert (out / "pairs" / "75_20" / "local.xml").exists()
-    assert r["16_19"]["pair"] == "fitted (no room in corridor)"
-    assert "no placement in corridor" in r["16_19"]["notes"]
+    assert r["16_19"]["pair"] == "corridor" and r["16_19"]["placement"].startswith("yaw ")
+    assert "no placement" not in r["16_19"]["notes"]
 
 
 def _same_numbers(row: dict, metrics: dict) -> None:
