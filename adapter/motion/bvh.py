@@ -166,15 +166,18 @@ class _Reader:
         sample = np.vstack([b for b in self.buffer if np.isfinite(b).all()])
         t0 = self.ch.translations(first[None])[0]
         # fold the single-child chain above the body only when the body is a humanoid there
+        roles = None
         for k in dict.fromkeys((_feet_hub(self.joints), body_root(self.joints), 0)):
-            self.kept = _subtree(self.joints, k)
-            self.chain = sorted(_ancestors(self.joints, k)) + [k]
+            self._root_at(k)
             file_skel = self._skeleton(t0, 1.0, np.eye(3), role_names)
             try:
                 roles = roles_for(file_skel)
                 break
             except RolesError:
-                roles = None
+                continue
+        if roles is None:  # no humanoid anywhere: the file's own ROOT, nothing folded
+            self._root_at(0)
+            file_skel = self._skeleton(t0, 1.0, np.eye(3), role_names)
         root_f, q_f = self._decode_file(sample)
         where = f"{path}:{lines.lineno}"
         body = measure_body(file_skel, root_f, q_f, up, roles)
@@ -190,6 +193,10 @@ class _Reader:
         self.C = file_to_world(self.up)
         self.skeleton = self._skeleton(t0, self.scale, self.C, role_names)
         self.fps = _fps(self.mot.frame_time)
+
+    def _root_at(self, k: int) -> None:
+        self.kept = _subtree(self.joints, k)
+        self.chain = sorted(_ancestors(self.joints, k)) + [k]
 
     def _skeleton(self, t0: np.ndarray, scale: float, C: np.ndarray, role_names: tuple
                   ) -> Skeleton:
