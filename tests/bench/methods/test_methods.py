@@ -91,6 +91,9 @@ def test_example_plugin_through_the_cli(walk, cmu_dir, tmp_path):
     assert metrics["method"] == "mymod:factory" and metrics["method_fault_frames"] == 0
     assert np.isnan(metrics["avatar"]["root_onset_distance_m"])  # no F_P targets given: n/a
     avatar = read_bvh(out / "avatar.bvh")
+    lead = metrics["avatar_bvh"]["filled_leading_frames"]  # avatar.bvh lines up with the file
+    assert len(avatar) == lead + len(clip.motion) == metrics["avatar_bvh"]["input_frames"]
+    avatar = avatar.slice(lead)
     user = clip.motion
     assert len(avatar) == len(user)
     want = SpaceMapping.from_pair(pair, "tps").floor.map(user.root_pos)
