@@ -37,11 +37,13 @@ COMMANDS: dict[str, str] = {
     "tune": "bench.commands.tune",
     "gate": "bench.commands.gate",
     "report": "bench.commands.report",
+    "suite": "bench.commands.suite",
 }
 
 
 # Commands that run the adapter (and so its numba kernels) or long loops: they take -q/--quiet.
-LONG_COMMANDS = ("demo", "adapt", "render", "perf", "corpus", "sweep", "tune", "generate", "fit-scene")
+LONG_COMMANDS = ("demo", "adapt", "render", "perf", "corpus", "sweep", "tune", "generate", "fit-scene",
+                 "suite")
 
 
 def version_string() -> str:

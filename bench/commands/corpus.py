@@ -12,6 +12,7 @@ import os
 import time
 
 from bench.methods import DEFAULT_METHODS, method_help, parse_method_list
+from bench.studies.compare import format_method_summary, method_summary
 from bench.studies.corpus import STATUS_OK, run_corpus
 
 HELP = "run every clip of a folder through adapt (default: tps, affine, naive) into one table"
@@ -47,5 +48,6 @@ def run(args: argparse.Namespace) -> int:
     bad = sorted({r["clip"] for r in rows if r["status"] != STATUS_OK})
     print(f"{len(clips)} clips x {len(methods)} methods = {len(rows)} rows in {dt:.1f} s; "
           f"{len(bad)} clip(s) with errors" + (f": {', '.join(bad)}" if bad else ""))
+    print(format_method_summary(method_summary(rows, methods)))
     print(f"wrote {args.out}/corpus.csv, corpus.json, corpus.md")
     return 0

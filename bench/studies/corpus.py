@@ -49,6 +49,7 @@ from bench.evaluation.tables import KEY_METRICS
 from bench.methods import DEFAULT_METHODS, parse_method_list
 from bench.pipeline import LoadedClip, adapt_clip, load_clip, load_pair_arg, place_clip
 from bench.spaces.fit_scene import fit_scene, write_pair
+from bench.studies.compare import format_method_summary, method_summary
 from mjcf_scenes.loader import load_pair, pair_dir
 
 FIT_MODES = ("auto", "always", "never")
@@ -155,14 +156,23 @@ def _fitted(job: ClipJob, clip) -> tuple[Any, Any, list[str]] | None:
     """(pair, clip, notes) of the clip's fitted scene, or None when ``fit`` does not ask for one.
 
     The pair folder is OUT/pairs/<clip>/ (local.xml, remote.xml, user.bvh, user.labels.csv)."""
+    out = Path(job.out) if job.out else Path(tempfile.mkdtemp(prefix="corpus_pairs_"))
+    return fitted_pair(clip, out / "pairs" / job.name, job.fit)
 
-    if job.fit == "never":
+
+def fitted_pair(clip: LoadedClip, folder: str | os.PathLike, fit: str = "auto"
+                ) -> tuple[Any, LoadedClip, list[str]] | None:
+    """(pair, clip, notes) of ``clip`` in the scene fitted under its contacts, written to
+    ``folder`` (local.xml, remote.xml, user.bvh, user.labels.csv), or None when ``fit`` does not
+    ask for one: "never", or "auto" and the clip has no seat or raised-foot contact on
+    furniture (``FIT_CONTACT_KINDS``; a sit needs a seat under it)."""
+    if fit == "never":
         return None
     res = fit_scene(clip.motion)
     kinds = sorted({c.kind for c in res.contacts if c.obj})
-    if job.fit == "auto" and not set(kinds) & set(FIT_CONTACT_KINDS):
+    if fit == "auto" and not set(kinds) & set(FIT_CONTACT_KINDS):
         return None
-    d = Path(job.out or tempfile.mkdtemp(prefix="corpus_pairs_")) / "pairs" / job.name
+    d = Path(folder)
     write_pair(res, d / "local.xml")
     pair = load_pair(d)
     objs = ", ".join(f"{o.name} ({o.kind}, top {o.top_z:.2f} m)" for o in res.objects)
@@ -379,7 +389,8 @@ def columns(rows: Sequence[dict[str, Any]]) -> list[str]:
 
 def write_tables(rows: Sequence[dict[str, Any]], out: str | os.PathLike,
                  methods: Sequence[str] = DEFAULT_METHODS) -> tuple[Path, Path, Path]:
-    """OUT/corpus.csv, OUT/corpus.json and OUT/corpus.md from ``rows`` (atomic writes)."""
+    """OUT/corpus.csv, OUT/corpus.json and OUT/corpus.md (the per-clip table, then the per-method
+    summary of bench.studies.compare) from ``rows`` (atomic writes)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cols = columns(rows)
@@ -391,7 +402,8 @@ def write_tables(rows: Sequence[dict[str, Any]], out: str | os.PathLike,
             w.writerow([_csv_cell(r.get(c)) for c in cols])
     os.replace(tmp, out / "corpus.csv")
     _write_json_atomic(out / "corpus.json", {"columns": cols, "rows": list(rows)})
-    md = format_markdown(rows, methods)
+    md = (format_markdown(rows, methods) + "\n\nPer method over the clips (bench.studies.compare):"
+          "\n\n" + format_method_summary(method_summary(rows, methods)))
     fd, tmp = tempfile.mkstemp(prefix=".corpus.md.", suffix=".tmp", dir=out)
     with os.fdopen(fd, "w") as f:
         f.write(md + "\n")
