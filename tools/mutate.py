@@ -11,6 +11,7 @@ when they fail (or time out). The kill score is killed / total. Not run in CI: i
     python tools/mutate.py --list               # the candidate mutants, nothing run
     python tools/mutate.py --only adapter/refine.py:57:cmp   # one mutant (ids as printed)
     python tools/mutate.py --replace adapter/refine.py "np.maximum(du, 0.0)" "du"  # your own
+    python tools/mutate.py --replace-file tools/mutants_issue21.tsv   # issue 21's survivors
 
 The working tree is never modified: mutants live in a temporary copy (``git ls-files``).
 Numba functions are compiled once for the copy (NUMBA_CACHE_DIR in the temp folder); a mutant
@@ -49,7 +50,7 @@ TESTS = {
               "tests/bench/evaluation"],  # for --replace mutants of the bench
 }
 # Slow whole-clip tests left out of the mutation runs (they run in the normal suite).
-DESELECT = ("office_clip", "mixamo", "limb_clearance_identity", "run_perf", "identity_walk",
+DESELECT = ("office_clip", "mixamo", "run_perf", "identity_walk",
             "rigidly_moved", "generated_walk", "per_object_delta", "contact_clearance_keeps")
 
 _SWAP_CMP = {ast.Lt: (ast.LtE, "<", "<="), ast.LtE: (ast.Lt, "<=", "<"),
@@ -295,14 +296,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--replace", nargs=3, action="append", metavar=("PATH", "OLD", "NEW"),
                     help="a hand-written mutant instead of the sampled ones: the first OLD in "
                          "PATH becomes NEW (repeatable)")
+    ap.add_argument("--replace-file", type=Path,
+                    help="hand-written mutants, one per line: PATH<TAB>OLD<TAB>NEW (# comments)")
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and exit")
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--timeout-factor", type=float, default=3.0,
                     help="a mutant's tests time out after this many times the baseline")
     args = ap.parse_args(argv)
 
-    chosen = pick(args.per_module, args.seed, args.only) if not args.replace else []
-    for path, old, new in args.replace or []:
+    hand = [tuple(r) for r in args.replace or []]
+    if args.replace_file:
+        for ln in args.replace_file.read_text().splitlines():
+            if ln.strip() and not ln.lstrip().startswith("#"):
+                hand.append(tuple(ln.split("\t")))
+    chosen = pick(args.per_module, args.seed, args.only) if not hand else []
+    for path, old, new in hand:
         src = (REPO / path).read_bytes()
         at = src.find(old.encode())
         if at < 0:
