@@ -92,7 +92,9 @@ def test_adapt_output_round_trips(cmu_dir: Path, tmp_path: Path):
     want, diags = Adapter(pair, clip.motion.skeleton, roles).run(clip.adapter_input,
                                                                  return_diagnostics=True)
     assert avatar.fps == pytest.approx(want.fps) and m["fps"] == pytest.approx(want.fps)
-    assert np.abs(avatar.positions() - want.positions()).max() < 1e-4  # m, BVH text precision
+    # (the file frames before first_file_frame are the filled lead)
+    assert np.abs(avatar.positions()[lead:] - want.positions()).max() < 1e-4  # m, BVH text
+    assert len(want) == m["frames"]
     table = list(csv.DictReader(rows))
     for i in (0, len(table) // 2, len(table) - 1):
         r, d = table[i], diags[i]
