@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -121,7 +122,9 @@ class Adapter:
         self.ws = Workspace(km.n_joints, len(self.joints.spine_vars))
         self.blend = TemporalBlend(km.n_joints)
         self.guard = StreamGuard(km.n_joints, cfg.teleport_distance, cfg.teleport_accept)
-        self.history: list[AvatarFrame] = []
+        self.history: deque[AvatarFrame] = deque(maxlen=cfg.history_size)
+        self.reset()
+        self._warm_up()
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -132,7 +135,21 @@ class Adapter:
         self.guard.reset()
         self._last_heading = np.array([1.0, 0.0])
         self._last_good: AvatarFrame | None = None
-        self.history = []
+        self.history.clear()
+
+    def _warm_up(self) -> None:
+        """Load (or compile) the numba kernels and touch every buffer now, not in the first step.
+
+        Beyond the paper: a stream's first frame would otherwise cost 0.2-0.3 s. One step on the
+        rest pose at the origin runs the root, limb and blend kernels (and compiles the kernels
+        they call); the conversion back to quaternions after a late lift is called once here.
+        The caller resets the state afterwards, so nothing of this step is kept.
+        """
+        J = self.km.n_joints
+        rest = np.zeros((J, 4))
+        rest[:, 0] = 1.0
+        self.step(Frame(np.zeros(3), rest), dt=1.0 / self.config.fps)
+        mats_to_quats(self.ws.Rl, np.empty((J, 4)))
 
     # ------------------------------------------------------------------ API
     def run(self, motion: Motion, return_diagnostics: bool = False
@@ -146,13 +163,16 @@ class Adapter:
         F = len(motion)
         root = np.empty((F, 3))
         rots = np.empty((F, self.km.n_joints, 4))
+        diags: list[AvatarFrame] = []
         for i in range(F):
             out = self.step(motion.frame(i), dt=dt)
             root[i] = out.root_pos
             rots[i] = out.rotations
+            if return_diagnostics:
+                diags.append(out)
         avatar = Motion(self.skeleton, motion.fps, root, rots, source=f"avatar<{motion.source}>")
         if return_diagnostics:
-            return avatar, list(self.history)
+            return avatar, diags
         return avatar
 
     def step(self, frame: Frame | None, dt: float | None = None) -> AvatarFrame:

@@ -126,6 +126,10 @@ class AdapterConfig:
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0
     teleport_accept: int = 3
+    # Beyond the paper: ``Adapter.history`` keeps the last ``history_size`` AvatarFrames (a
+    # ring, so an endless stream runs in bounded memory; ~3.7 KB per frame); 0 keeps none.
+    # ``Adapter.run(..., return_diagnostics=True)`` returns every frame's regardless.
+    history_size: int = 1000
 
     def __post_init__(self) -> None:
         if self.method not in MAPPING_METHODS:
@@ -166,6 +170,9 @@ class AdapterConfig:
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 1):
                 raise ConfigError(f"config: {name} must be an integer >= 1, got {v!r}")
+        if not (isinstance(self.history_size, int) and self.history_size >= 0):
+            raise ConfigError(f"config: history_size must be an integer >= 0, got "
+                              f"{self.history_size!r}")
         clean: dict[str, tuple[float, float]] = {}
         for k, v in dict(self.delta_overrides).items():
             try:

@@ -4,8 +4,10 @@ Benchmarks, not timed tests: per-frame adapter latency (median, p99, per stage, 
 against the lower bound measured in the same run, on a CMU walk and on the generated office
 interaction clip; forward kinematics (one frame and a whole clip); the environment mappings;
 MuJoCo probe throughput and the cost of the metrics per frame; total ``adapt`` time of the
-~20 s default clip. ``--json FILE`` writes every figure (keys ``adapter_ms_median``,
-``adapter_ms_p99``, ``lower_bound_ms_median`` refer to the office interaction clip).
+~20 s default clip; a new adapter's first step; RSS growth over a long stream.
+``--json FILE`` writes every figure (keys ``adapter_ms_median``, ``adapter_ms_p99``,
+``lower_bound_ms_median`` refer to the office interaction clip; ``first_step_ms``,
+``stream_rss_growth_mb`` over ``--stream-frames`` frames).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from adapter.motion.skeleton import fk
 from bench.evaluation.evaluate import evaluate
 from bench.perf.adapter_latency import format_perf, run_perf
 from bench.perf.mapping_timing import bench_mapping, per_call_us
+from bench.perf.stream_memory import first_step, stream_rss_growth
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
 from bench.probe.probe import Probe
 
@@ -37,6 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "from $AVATAR_ADAPT_DATA or ../shared/mocap/cmu, skipped if absent)")
     p.add_argument("--pair", default="office", help="scene pair (default: office)")
     p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--stream-frames", type=int, default=200_000,
+                   help="frames streamed through one adapter for stream_rss_growth_mb "
+                        "(default: 200000; 0 skips it)")
 
 
 def _walk_clip(arg: str | None):
@@ -120,6 +126,13 @@ def run(args: argparse.Namespace) -> int:
     office_clip, office = default_clip()
     pair = load_pair_arg(args.pair) if args.pair != "office" else office
 
+    print("\n== a new adapter: construction (numba kernels loaded) and its first step ==")
+    fs = first_step(office_clip.motion, office)  # first adapter work of this process
+    print(f"  construct {fs['adapter_construct_ms']:.1f} ms, first step "
+          f"{fs['first_step_ms']:.2f} ms, second step {fs['second_step_ms']:.2f} ms")
+    out["first_step"] = fs
+    out["first_step_ms"] = fs["first_step_ms"]
+
     print("\n== adapter, generated office interaction clip ==")
     inter = run_perf(office_clip.motion, office, verbose=False)
     print(format_perf(inter))
@@ -162,6 +175,14 @@ def run(args: argparse.Namespace) -> int:
           f"{met['adapt_total_s']:.2f} s")
     out["probe"] = pr
     out["metrics"] = met
+    if args.stream_frames > 0:
+        print(f"\n== memory: {args.stream_frames} frames streamed through one adapter ==")
+        st = stream_rss_growth(office_clip.motion, office, args.stream_frames)
+        print(f"  RSS {st['stream_rss_before_mb']:.0f} -> {st['stream_rss_after_mb']:.0f} MB "
+              f"(growth {st['stream_rss_growth_mb']:.1f} MB), "
+              f"{st['stream_ms_per_frame']:.3f} ms/frame")
+        out["stream"] = st
+        out["stream_rss_growth_mb"] = st["stream_rss_growth_mb"]
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
         print(f"\nwrote {args.json}")

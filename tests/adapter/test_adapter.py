@@ -15,6 +15,7 @@ import pytest
 
 from adapter.adapter import Adapter
 from adapter.config import AdapterConfig
+from adapter.errors import ConfigError
 from adapter.motion.roles import roles_for
 from adapter.motion.rotations import quat_to_mat, rotvec_to_quat
 from adapter.motion.skeleton import Frame, Motion, fk
@@ -679,3 +680,36 @@ def test_limb_clearance_keeps_a_hand_on_the_table(skel) -> None:
     # the forearm is no deeper in the table than the user's is in theirs (+5 mm)
     user = _limb_depth(clip, roles, pair.local)
     assert _limb_depth(avatar, roles, pair.remote)[-1] < user[-1] + 0.005
+
+
+def test_history_is_a_bounded_ring_and_run_returns_every_frame(walk: Motion) -> None:
+    pair = make_pair({}, room_scale=1.1)
+    clip = walk.slice(0, 30)
+    ad = Adapter(pair, walk.skeleton, roles_for(walk.skeleton), AdapterConfig(history_size=7))
+    avatar, diags = ad.run(clip, return_diagnostics=True)
+    assert len(diags) == 30 and len(ad.history) == 7
+    assert ad.history[-1] is diags[-1] and ad.history[0] is diags[-7]
+    np.testing.assert_array_equal(avatar.root_pos[-1], diags[-1].root_pos)
+    none = Adapter(pair, walk.skeleton, roles_for(walk.skeleton), AdapterConfig(history_size=0))
+    none.run(clip)
+    assert len(none.history) == 0
+    for bad in (-1, 2.5):
+        with pytest.raises(ConfigError, match="history_size"):
+            AdapterConfig(history_size=bad)
+
+
+def test_warm_up_at_construction_leaves_no_state(walk: Motion) -> None:
+    """The constructor's warm-up step is forgotten: a fresh adapter streams exactly as one
+    reset after a whole run, and its history starts empty."""
+    pair = make_pair({}, room_scale=0.9)
+    roles = roles_for(walk.skeleton)
+    fresh = Adapter(pair, walk.skeleton, roles)
+    assert len(fresh.history) == 0
+    first = [fresh.step(f, dt=1 / walk.fps) for f in walk.slice(0, 20).frames()]
+    used = Adapter(pair, walk.skeleton, roles)
+    used.run(walk.slice(100, 160))
+    used.reset()
+    again = [used.step(f, dt=1 / walk.fps) for f in walk.slice(0, 20).frames()]
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.root_pos, b.root_pos)
+        np.testing.assert_array_equal(a.rotations, b.rotations)
