@@ -54,7 +54,7 @@ from adapter.stages import (
     temporal_sw,
 )
 from adapter.stream import StreamGuard, held_pose
-from adapter.targets import SceneDistances, closest_object, floor_targets, object_targets, user_heading
+from adapter.targets import SceneDistances, floor_targets, object_targets, user_heading
 
 STAGES = ("targets", "root", "spine", "limbs", "refine", "blend")
 
@@ -266,9 +266,8 @@ class Adapter:
         (Sec. 6) and the key joints' distances d (5,) m to c (c None and inf without objects)."""
         if not self.local_scene.objects:
             return None, np.zeros(5), np.full(5, np.inf)
-        sd = self.local_scene(self.ws.pos_user[self.joints.points])
-        c = closest_object(sd)
-        d_key = sd[:5, c]
+        c, sd_c = self.local_scene.closest(self.ws.pos_user[self.joints.points])
+        d_key = sd_c[:5]
         dr, de = self._deltas[c]
         omega = importance(d_key, np.array([dr, de, de, de, de]), self.config.falloff)
         return c, omega, d_key

@@ -14,6 +14,8 @@ from typing import Any, Protocol
 import numpy as np
 
 _Z = np.array([0.0, 0.0, 1.0])
+CULL_MIN_OBJECTS = 8  # below this many objects one batched query beats culling
+CULL_TOL_M = 1e-9  # bounds within this of the best distance are queried (rounding)
 
 
 class PointMap(Protocol):
@@ -103,6 +105,38 @@ class SceneDistances:
         if self._whole:
             return np.asarray(self._scene.signed_distance(P), dtype=float)
         return signed_distances(self.objects, P)
+
+    def lower_bounds(self, P: np.ndarray) -> np.ndarray:
+        """Lower bounds (n,) of each object's least signed distance over the points P (M, 3).
+
+        The distance between the points' bounding box and the object's (the object lies
+        inside its box, the points inside theirs), -inf where the boxes touch (a point may be
+        inside the object). One (n, 3) computation, whatever the number of points.
+        """
+        gap = np.maximum(np.maximum(self.aabbs[:, 0] - P.max(axis=0), P.min(axis=0)
+                                    - self.aabbs[:, 1]), 0.0)
+        d = np.sqrt(np.einsum("na,na->n", gap, gap))
+        return np.where(np.all(gap == 0.0, axis=1), -np.inf, d)
+
+    def closest(self, P: np.ndarray) -> tuple[int, np.ndarray]:
+        """The object closest to points P (M, 3) (least signed distance over the points, the
+        first such object on a tie, as ``closest_object``) and its signed distances (M,).
+
+        Objects whose bounds are farther from every point than the best signed distance of a
+        nearer object are never queried (beyond the paper: cost independent of far clutter).
+        """
+        n = len(self.objects)
+        if n <= CULL_MIN_OBJECTS:
+            sd = self(P)
+            c = closest_object(sd)
+            return c, sd[:, c]
+        bound = self.lower_bounds(P)
+        first = int(np.argmin(bound))
+        best = float(np.min(np.asarray(self.objects[first].signed_distance(P), float)))
+        live = np.nonzero(bound <= best + CULL_TOL_M)[0]
+        sd = signed_distances([self.objects[k] for k in live], P)
+        k = closest_object(sd)
+        return int(live[k]), sd[:, k]
 
 
 def closest_object(sd: np.ndarray) -> int:

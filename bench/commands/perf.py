@@ -7,7 +7,8 @@ MuJoCo probe throughput and the cost of the metrics per frame; total ``adapt`` t
 ~20 s default clip; a new adapter's first step; RSS growth over a long stream.
 ``--json FILE`` writes every figure (keys ``adapter_ms_median``, ``adapter_ms_p99``,
 ``lower_bound_ms_median`` refer to the office interaction clip; ``first_step_ms``,
-``stream_rss_growth_mb`` over ``--stream-frames`` frames).
+``stream_rss_growth_mb`` over ``--stream-frames`` frames, ``objects_500_ratio`` for
+``--objects 500``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from adapter.motion.skeleton import fk
 from bench.evaluation.evaluate import evaluate
 from bench.perf.adapter_latency import format_perf, run_perf
 from bench.perf.mapping_timing import bench_mapping, per_call_us
+from bench.perf.objects_scaling import objects_ratio
 from bench.perf.stream_memory import first_step, stream_rss_growth
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
 from bench.probe.probe import Probe
@@ -43,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stream-frames", type=int, default=200_000,
                    help="frames streamed through one adapter for stream_rss_growth_mb "
                         "(default: 200000; 0 skips it)")
+    p.add_argument("--objects", type=int, default=500,
+                   help="objects for objects_<N>_ratio: the office clip with its 2 objects and "
+                        "with 2 + far clutter boxes (default: 500; 0 skips it)")
 
 
 def _walk_clip(arg: str | None):
@@ -175,6 +180,18 @@ def run(args: argparse.Namespace) -> int:
           f"{met['adapt_total_s']:.2f} s")
     out["probe"] = pr
     out["metrics"] = met
+    if args.objects > 2:
+        keep = ("table", "chair_1")
+        print(f"\n== objects: {', '.join(keep)} alone and with far clutter, {args.objects} in "
+              f"all ==")
+        ob = objects_ratio(office_clip.motion, office, keep, args.objects)
+        n = args.objects
+        print(f"  median {ob['objects_2_ms_median']:.3f} ms with 2, {ob[f'objects_{n}_ms_median']:.3f}"
+              f" ms with {n} (ratio {ob[f'objects_{n}_ratio']:.2f}); targets stage "
+              f"{ob['objects_2_targets_ms_median']:.3f} vs {ob[f'objects_{n}_targets_ms_median']:.3f}"
+              f" ms")
+        out["objects"] = ob
+        out[f"objects_{n}_ratio"] = ob[f"objects_{n}_ratio"]
     if args.stream_frames > 0:
         print(f"\n== memory: {args.stream_frames} frames streamed through one adapter ==")
         st = stream_rss_growth(office_clip.motion, office, args.stream_frames)

@@ -291,3 +291,30 @@ def test_tip_depths_floor_and_object_top() -> None:
     tips = np.array([[2.0, 0, -0.02], [0.0, 0.0, 0.66], [2.0, 0, 0.2]])
     d = tip_depths(tips, [Box()], np.array([0.7]), 0.0)
     np.testing.assert_allclose(d, [0.02, 0.04, -0.2], atol=1e-12)
+
+
+# ---------------------------------------------------------------- closest object among many
+def test_culled_closest_object_equals_the_full_query() -> None:
+    """With many objects only those whose bounds can beat the best are queried: the answer (index,
+    distances) equals the full query's, for points outside, near and inside the boxes."""
+    from adapter.targets import CULL_MIN_OBJECTS, SceneDistances, closest_object
+    from tests.adapter.rooms import ROOM, scene
+
+    rng = np.random.default_rng(3)
+    boxes = {f"b{i}": (rng.uniform([-2.5, -2.5, 0.2], [3.5, 2.5, 0.6]),
+                       rng.uniform(0.1, 0.4, 3), rng.uniform(-math.pi, math.pi))
+             for i in range(40)}
+    boxes["twin"] = boxes["b7"]  # an exact tie: the first one wins, as in the full query
+    sc = scene("local", ROOM, boxes)
+    sd_all = SceneDistances(sc, tuple(sc.object_names))
+    assert len(sd_all.objects) > CULL_MIN_OBJECTS
+    for trial in range(60):
+        P = rng.uniform([-3, -3, 0], [4, 3, 1.8], size=(11, 3))
+        if trial % 3 == 0:  # one point inside a box
+            P[0] = boxes[f"b{trial % 40}"][0]
+        full = sd_all(P)
+        c, sd_c = sd_all.closest(P)
+        assert c == closest_object(full)
+        np.testing.assert_allclose(sd_c, full[:, c], rtol=0, atol=1e-12)
+    lb = sd_all.lower_bounds(P)
+    assert np.all(lb <= sd_all(P).min(axis=0) + 1e-12) and np.isinf(lb).any()

@@ -164,10 +164,13 @@ def test_demo_runs_three_methods(tmp_path: Path, capsys):
 def test_perf_benchmark_runs_and_writes_its_keys(cmu_dir, tmp_path, capsys):
     """The benchmark itself must keep working (its figures go in README); no timing asserted."""
     out = tmp_path / "perf.json"
-    assert main(["perf", "--json", str(out)]) == 0
+    assert main(["perf", "--json", str(out), "--stream-frames", "300", "--objects", "12"]) == 0
     d = json.loads(out.read_text())
-    for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median"):
+    for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median", "first_step_ms",
+              "objects_12_ratio"):
         assert d[k] > 0
+    assert d["stream"]["stream_frames"] == 300 and "stream_rss_growth_mb" in d
+    assert d["objects"]["objects_12_ms_median"] > 0
     assert d["adapter_ms_p99"] >= d["adapter_ms_median"]
     assert d["walk"]["frames"] > 200 and d["fk"]["fk_numba_one_frame_us"] > 0
     assert "p99" in capsys.readouterr().out
