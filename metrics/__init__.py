@@ -7,8 +7,10 @@ from metrics.contact import (
     contacts_from_distance,
     contacts_from_labels,
 )
+from metrics.defined import NA, fmt, is_undefined, ratio
 from metrics.locomotion import foot_strikes, locomotion_collision_frames, planted, step_lengths
 from metrics.penetration import (
+    floor_penetration_max,
     furniture_penetration,
     ground_float,
     ground_penetrate,
@@ -20,7 +22,8 @@ from metrics.smoothness import acceleration, jerk, smoothness
 from metrics.timing import timing_summary
 
 __all__ = [
-    "CONTACT_DIST_M", "acceleration", "contact_error", "contact_scores",
+    "NA", "CONTACT_DIST_M", "floor_penetration_max", "fmt", "is_undefined", "ratio",
+    "acceleration", "contact_error", "contact_scores",
     "contacts_from_distance", "contacts_from_labels", "foot_strikes", "furniture_penetration",
     "ground_float", "ground_penetrate", "jerk", "locomotion_collision_frames",
     "non_collision_fraction", "outside_distance", "planted", "room_exit", "skate_mm",

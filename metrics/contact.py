@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from metrics.defined import ratio
+
 CONTACT_DIST_M = 0.02
 
 
@@ -36,39 +38,42 @@ def contacts_from_labels(labels: Sequence[Sequence[str]] | np.ndarray,
     return np.vectorize(lambda s: lut.get(str(s), -1), otypes=[int])(arr).reshape(arr.shape)
 
 
-def contact_scores(reference: np.ndarray, test: np.ndarray) -> dict[str, float]:
+def contact_scores(reference: np.ndarray, test: np.ndarray) -> dict[str, float | None]:
     """Precision and recall of ``test`` contacts against ``reference`` (both (F, 5) indices).
 
     recall = |{(t,k): ref >= 0, test = ref}| / |{ref >= 0}|;
-    precision = |{(t,k): test >= 0, test = ref}| / |{test >= 0}|.
-    An empty denominator gives 1.0 (nothing to miss / nothing claimed wrongly); ``n_reference``
-    and ``n_test`` (frame-joint pairs) tell whether the score is vacuous.
+    precision = |{(t,k): test >= 0, test = ref}| / |{test >= 0}|; both in [0, 1], unitless.
+    An empty denominator gives None (undefined, printed "n/a"), never a perfect score: recall
+    with no reference contact, precision when ``test`` claims none. ``n_reference`` and
+    ``n_test`` count the frame-joint pairs.
     """
     ref = np.asarray(reference)
     tst = np.asarray(test)
     hit = (ref >= 0) & (tst == ref)
     n_ref, n_tst = int((ref >= 0).sum()), int((tst >= 0).sum())
-    return {"precision": float(hit.sum() / n_tst) if n_tst else 1.0,
-            "recall": float(hit.sum() / n_ref) if n_ref else 1.0,
+    return {"precision": ratio(float(hit.sum()), n_tst),
+            "recall": ratio(float(hit.sum()), n_ref),
             "n_reference": float(n_ref), "n_test": float(n_tst)}
 
 
 def contact_error(reference: np.ndarray, dist: np.ndarray | None = None,
-                  pos: np.ndarray | None = None, targets: np.ndarray | None = None) -> float:
+                  pos: np.ndarray | None = None, targets: np.ndarray | None = None
+                  ) -> float | None:
     """Mean error (m) over reference contacts (t, k) with object c = reference[t, k].
 
     With ``targets`` (F, 5, 3) and key-joint positions ``pos`` (F, 5, 3): mean |pos - target|
     (distance to the F_O contact target). Otherwise mean |dist[t, k, c]| from the signed
-    distances (F, 5, n_objects) to the object surface. 0.0 when there is no reference contact.
+    distances (F, 5, n_objects) to the object surface. None (undefined) when there is no
+    reference contact (or no finite target).
     """
     ref = np.asarray(reference)
     t, k = np.nonzero(ref >= 0)
     if t.size == 0:
-        return 0.0
+        return None
     if targets is not None and pos is not None:
         err = np.linalg.norm(np.asarray(pos)[t, k] - np.asarray(targets)[t, k], axis=-1)
         err = err[np.isfinite(err)]
-        return float(err.mean()) if err.size else 0.0
+        return float(err.mean()) if err.size else None
     if dist is None:
         raise ValueError("contact_error needs dist, or pos and targets")
     return float(np.abs(np.asarray(dist)[t, k, ref[t, k]]).mean())

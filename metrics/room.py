@@ -18,9 +18,11 @@ def outside_distance(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return np.maximum(d, 0.0).reshape(p.shape[:-1])
 
 
-def room_exit(xy: np.ndarray, polygon: np.ndarray, tol: float = 0.01) -> dict[str, float]:
+def room_exit(xy: np.ndarray, polygon: np.ndarray, tol: float = 0.01
+              ) -> dict[str, float | None]:
     """Frames where some point of the frame is more than ``tol`` (1 cm) outside the room, and the
-    largest distance outside (m). ``xy`` (F, K, 2)."""
+    largest distance outside (m; None for an empty clip). ``xy`` (F, K, 2)."""
     d = outside_distance(xy, polygon)
     worst = d.max(axis=1) if d.size else np.zeros(0)
-    return {"frames": float((worst > tol).sum()), "max_m": float(worst.max(initial=0.0))}
+    return {"frames": float((worst > tol).sum()),
+            "max_m": float(worst.max()) if worst.size else None}

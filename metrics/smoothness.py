@@ -33,15 +33,18 @@ def jerk(pos: np.ndarray, fps: float, step: int = 1) -> np.ndarray:
     return np.linalg.norm(d3, axis=-1) * (fps / w) ** 3
 
 
-def smoothness(pos: np.ndarray, fps: float, ref_fps: float | None = REF_FPS) -> dict[str, float]:
+def smoothness(pos: np.ndarray, fps: float, ref_fps: float | None = REF_FPS
+               ) -> dict[str, float | None]:
     """Mean and max over frames and joints of |acceleration| (m/s^2) and |jerk| (m/s^3).
 
     ``pos`` (F, J, 3) world joint positions in metres; differences over h = 1/``ref_fps`` s
     (every frame offset is used, so no sample is dropped); ``ref_fps=None`` differences adjacent
-    frames at the clip's own rate.
+    frames at the clip's own rate. A value is None (undefined) when the clip is too short for
+    its difference (fewer than 2w + 1 frames for acceleration, 3w + 1 for jerk).
     """
     w = _step(fps, ref_fps)
-    out = {"accel_mean": 0.0, "accel_max": 0.0, "jerk_mean": 0.0, "jerk_max": 0.0}
+    out: dict[str, float | None] = {"accel_mean": None, "accel_max": None, "jerk_mean": None,
+                                    "jerk_max": None}
     if len(pos) >= 2 * w + 1:
         a = acceleration(pos, fps, w)
         out["accel_mean"], out["accel_max"] = float(a.mean()), float(a.max())

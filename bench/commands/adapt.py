@@ -6,6 +6,7 @@ import argparse
 import sys
 import warnings
 
+import metrics as M
 from adapter.config import AdapterConfig
 from adapter.motion.roles import roles_for
 from bench.clips.load import ReadOptions, add_read_arguments
@@ -55,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     out = write_outputs(result, clip, pair, roles, args.out)
     m = result.metrics
     print(f"{clip.name} in {pair.name} ({method}): {m['frames']} frames, "
-          f"adapter {m['adapter_ms_median']:.3f} ms median / {m['adapter_ms_p99']:.3f} ms p99")
+          f"adapter {M.fmt(m['adapter_ms_median'])} ms median / {M.fmt(m['adapter_ms_p99'])} "
+          "ms p99")
     print(format_table({method: m}))
     for a in clip.notes.get("anomalies", []):
         print(f"clip anomaly (the user's, not the adapter's): {a}")

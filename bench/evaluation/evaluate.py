@@ -5,11 +5,16 @@ Contact pairing (Sec. 9 of the paper: the avatar should keep the user's interact
 contact of key joint k with local object X at frame t (from ``labels``, else geometric: the
 joint's geoms within 2 cm of X) is reproduced when the avatar's key joint k is within 2 cm of
 the remote object X at frame t. The user's own contact scores compare its geometric contacts
-with its labels (1.0 when labels and geometry agree; trivially 1.0 without labels).
+with its labels (1.0 when labels and geometry agree; trivially 1.0 without labels; n/a when
+there is no contact at all).
 
-Summary keys of each block ("user": probed in the local room, "avatar": in the remote room):
-- penetration_furniture_max_m / _mean_m / _frac_1cm: deepest avatar geom inside any furniture
-  per frame (m); max, mean over all frames, share of frames deeper than 1 cm.
+Summary keys of each block ("user": probed in the local room, "avatar": in the remote room);
+every definition, unit and reference is in docs/METRICS.md. A value is None (JSON null, printed
+"n/a") when its denominator is empty: no reference contact (recall, contact error), no claimed
+contact (precision), no step (stride), too few frames (differences); never a perfect score.
+- penetration_furniture_max_m / _mean_m / _frac_1cm: exact depth of the body's deepest point
+  inside any furniture per frame (m, bench.probe.depth); max, mean over all frames, share of
+  frames deeper than 1 cm.
 - penetration_floor_max_m: max depth of the lowest body point below the floor (m);
   penetrate_mm, float_mean_m: PhysDiff Penetrate (mm) and Float (m, 5 mm tolerance).
 - skate_mm (PhysDiff Skate, mm per 1/30 s), skate_ratio (share of 1/30 s windows where a foot
@@ -103,13 +108,14 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
     steps = M.step_lengths(foot_xy, foot_h, motion.fps, res.joint_pos[:, roles.root, :2])
     cs = M.contact_scores(ref, test)
     exit_ = M.room_exit(res.joint_pos[..., :2], room) if room is not None else \
-        {"frames": 0.0, "max_m": 0.0}
+        {"frames": 0.0, "max_m": 0.0 if len(res.lowest) else None}
+    penetrate = M.ground_penetrate(res.lowest)
     return {
         "penetration_furniture_max_m": furn["max_m"],
         "penetration_furniture_mean_m": furn["mean_m"],
         "penetration_furniture_frac_1cm": furn["frac_deep"],
-        "penetration_floor_max_m": float(np.maximum(-res.lowest, 0.0).max(initial=0.0)),
-        "penetrate_mm": 1000.0 * M.ground_penetrate(res.lowest),
+        "penetration_floor_max_m": M.floor_penetration_max(res.lowest),
+        "penetrate_mm": None if penetrate is None else 1000.0 * penetrate,
         "float_mean_m": M.ground_float(res.lowest),
         "skate_mm": M.skate_mm(sole_xy, sole_h, motion.fps),
         "skate_ratio": M.skate_ratio(sole_xy, sole_h, motion.fps),
@@ -122,7 +128,7 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
         "accel_mean": sm["accel_mean"],
         "jerk_mean": sm["jerk_mean"],
         "jerk_max": sm["jerk_max"],
-        "step_length_mean_m": float(steps.mean()) if steps.size else 0.0,
+        "step_length_mean_m": float(steps.mean()) if steps.size else None,
         "steps": float(steps.size),
         "room_exit_frames": exit_["frames"],
         "room_exit_max_m": exit_["max_m"],
@@ -173,8 +179,8 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
                    _room(pair.local))
     s_av = _side(ar, avatar, roles, avatar_ref, avatar_geo, avatar_err, ur.furniture_depth,
                  user_contact, _room(pair.remote))
-    s_av["step_length_ratio"] = (s_av["step_length_mean_m"] / s_user["step_length_mean_m"]
-                                 if s_user["step_length_mean_m"] > 0 else 0.0)
+    su, sa = s_user["step_length_mean_m"], s_av["step_length_mean_m"]
+    s_av["step_length_ratio"] = None if su is None or sa is None else M.ratio(sa, su)
     if physics:
 
         s_user.update(root_residual(probe_for(pair.local, user.skeleton, roles), user).summary())

@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -150,18 +149,19 @@ def foot_overlap(foot_xy: np.ndarray, threshold_m: float = FOOT_OVERLAP_M) -> np
     return np.linalg.norm(f[:, 0] - f[:, 1], axis=1) < threshold_m
 
 
-def _nanmean(v: Sequence[float] | np.ndarray) -> float:
+def _nanmean(v: Sequence[float] | np.ndarray) -> float | None:
+    """Mean of the finite values; None (undefined, "n/a") when there is none."""
     a = np.asarray(v, float)
     a = a[np.isfinite(a)]
-    return float(a.mean()) if a.size else math.nan
+    return float(a.mean()) if a.size else None
 
 
 def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair: Any,
-                  roles: Any, floor_map: Any) -> dict[str, dict[str, float]]:
+                  roles: Any, floor_map: Any) -> dict[str, dict[str, float | None]]:
     """``{"avatar": {...}, "user": {...}}`` blocks of the study metrics (module docstring).
 
     avatar: ``heading_error_mean_deg``, ``heading_error_max_deg``, ``root_onset_distance_m``
-    (mean over approaches, NaN if none), ``root_onset_count`` (both NaN for a method that gives
+    (mean over approaches, None if none), ``root_onset_count`` (both None for a method that gives
     no ``targets_P``: its departure from F_P is undefined), ``foot_overlap_frac`` and
     ``foot_overlap_excess_frac`` (avatar minus user); user: ``foot_overlap_frac``.
     """
@@ -183,9 +183,9 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
     return {
         "avatar": {
             "heading_error_mean_deg": _nanmean(he),
-            "heading_error_max_deg": float(np.nanmax(he)) if np.isfinite(he).any() else math.nan,
+            "heading_error_max_deg": float(np.nanmax(he)) if np.isfinite(he).any() else None,
             "root_onset_distance_m": _nanmean(onsets),
-            "root_onset_count": float(len(onsets)) if has_targets else math.nan,
+            "root_onset_count": float(len(onsets)) if has_targets else None,
             "foot_overlap_frac": ov_av,
             "foot_overlap_excess_frac": ov_av - ov_user,
         },

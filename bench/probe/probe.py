@@ -1,10 +1,13 @@
 """Kinematic MuJoCo probe: penetration, clearance and contact distances of an avatar in a scene.
 
 Per frame: qpos from the pose, ``mj_kinematics`` + ``mj_collision``, and the contact list read as
-arrays (``data.contact.dist``, ``.geom``; no Python loop over contacts). Contacts give the
-penetration depth of every avatar geom into the floor and into each piece of furniture, and, via
-the key-joint geoms' collision margin, the signed distance of the pelvis, hands and feet to
-furniture that is closer than the margin. Key joints farther than the margin but possibly within
+arrays (``data.contact.dist``, ``.geom``; no Python loop over contacts). The penetration depth of
+every avatar geom into the floor and into each piece of furniture is the exact, defined one of
+bench.probe.depth (deepest point of the geom below the surface, from the geom poses; see
+docs/METRICS.md), not the contacts' narrow-phase depth, which is kept as ``contact_depth`` for
+cross-checks only. Via the key-joint geoms' collision margin the contacts give the signed distance
+of the pelvis, hands and feet to furniture closer than the margin (a penetrating pair reads minus
+its exact depth). Key joints farther than the margin but possibly within
 ``distmax`` (bounding-sphere test) get ``mj_geomDistance`` in a second pass; beyond that the
 distance is reported as ``distmax``. The lowest body point is computed analytically from the
 geom poses (capsule, sphere, box), so floor float is known even without a contact.
@@ -25,6 +28,7 @@ import numpy as np
 from adapter.motion.skeleton import Motion, Skeleton
 from bench.errors import BenchError
 from bench.probe.avatar_model import AvatarModel, BodyShape, build_avatar_model
+from bench.probe.depth import ExactDepth
 
 if TYPE_CHECKING:
     from adapter.motion.roles import Roles
@@ -55,13 +59,16 @@ class ProbeResult:
     """Arrays over F frames of one motion in one scene.
 
     ``lowest`` (F,) height of the lowest avatar point above the floor (m, negative below);
-    ``depth`` (F, G, 1 + n_objects) penetration depth of each avatar geom into the floor
-    (column 0) and into object k (column 1 + k), m >= 0; ``key_dist`` (F, 5, n_objects) signed
-    distance from the key-joint geoms (root = pelvis, lhand, rhand, lfoot, rfoot) to each object,
-    capped at ``distmax``; ``key_height`` (F, 5) lowest point of each key joint's geoms above the
-    floor; ``joint_pos`` (F, J, 3) world joint positions; ``foot_points`` (F, 4, 3) world
-    positions of the sole's heel and toe ends (lheel, ltoe, rheel, rtoe), the points the skating
-    metrics follow; ``floor_z`` floor height (m).
+    ``depth`` (F, G, 1 + n_objects) exact penetration depth of each avatar geom into the floor
+    (column 0: max(0, -its lowest point)) and into object k (column 1 + k: its deepest point
+    below the surface of one of k's geoms), m >= 0; ``contact_depth`` the same layout from
+    MuJoCo's contacts (narrow-phase depth, release-dependent: cross-checks only); ``key_dist``
+    (F, 5, n_objects) signed distance from the key-joint geoms (root = pelvis, lhand, rhand,
+    lfoot, rfoot) to each object (minus the exact depth when penetrating), capped at
+    ``distmax``; ``key_height`` (F, 5) lowest point of each key joint's geoms above the floor;
+    ``joint_pos`` (F, J, 3) world joint positions; ``foot_points`` (F, 4, 3) world positions of
+    the sole's heel and toe ends (lheel, ltoe, rheel, rtoe), the points the skating metrics
+    follow; ``floor_z`` floor height (m).
     """
 
     object_names: tuple[str, ...]
@@ -74,6 +81,7 @@ class ProbeResult:
     geom_joint: np.ndarray
     distmax: float
     floor_z: float
+    contact_depth: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -81,7 +89,7 @@ class ProbeResult:
 
     @cached_property
     def floor_depth(self) -> np.ndarray:
-        """(F,) deepest avatar geom below the floor plane (m), from contacts."""
+        """(F,) deepest avatar point below the floor plane (m) = max(0, -lowest)."""
         return self.depth[:, :, 0].max(axis=1)
 
     @cached_property
@@ -152,6 +160,7 @@ class Probe:
         self._furn = np.nonzero(a.geom_column >= 1)[0]
         mujoco.mj_kinematics(m, self.data)
         self._furn_pos = self.data.geom_xpos[self._furn].copy()
+        self._exact = ExactDepth(m, self.data, a.geom_ids, a.geom_column)
         self._rbound = m.geom_rbound.copy()
         self._margin = float(m.geom_margin[a.geom_ids[self._key_local]].min()) \
             if len(self._key_local) else 0.0
@@ -159,6 +168,11 @@ class Probe:
     @property
     def object_names(self) -> tuple[str, ...]:
         return self.avatar.object_names
+
+    @property
+    def exact_depth(self) -> ExactDepth:
+        """The scene's furniture geoms and the avatar's shapes (exact penetration, contacts)."""
+        return self._exact
 
     def measure(self, root_pos: np.ndarray, rotations: np.ndarray) -> ProbeFrame:
         """Measure one pose: root position (3,) m and local wxyz rotations (J, 4)."""
@@ -182,6 +196,7 @@ class Probe:
         cfg = self.config
         lowest = np.empty(F)
         depth = np.zeros((F, G, 1 + n_obj))
+        contact_depth = np.zeros((F, G, 1 + n_obj))
         key_dist = np.full((F, 5, n_obj), cfg.distmax)
         key_height = np.empty((F, 5))
         joint_pos = np.empty((F, J, 3))
@@ -204,15 +219,28 @@ class Probe:
             foot_points[s:e] = gx[:n, fg] + np.einsum("fpab,pb->fpa", R, self._foot_local)
             low -= self.avatar.floor_z
             lowest[s:e] = low.min(axis=1)
+            depth[s:e, :, 0] = np.maximum(-low, 0.0)
+            depth[s:e, :, 1:] = self._exact.depths(gx[:n], gm[:n], n_obj)
             for k in range(5):
                 sel = self._key_of_local == k
                 key_height[s:e, k] = low[:, sel].min(axis=1) if sel.any() else np.nan
-            self._contacts(s, cf[:n_c], cg[:n_c], cd[:n_c], depth, key_dist)
+            self._contacts(s, cf[:n_c], cg[:n_c], cd[:n_c], contact_depth, key_dist)
             if n_obj and len(self._key_local):
                 self._distance_pass(s, Q[s:e], gx[:n], key_dist)
+                self._exact_key_dist(depth[s:e], key_dist[s:e])
         return ProbeResult(self.object_names, lowest, depth, key_dist, key_height, joint_pos,
                            foot_points, self.avatar.geom_joint, cfg.distmax,
-                           self.avatar.floor_z)
+                           self.avatar.floor_z, contact_depth)
+
+    def _exact_key_dist(self, depth: np.ndarray, key_dist: np.ndarray) -> None:
+        """Penetrating key joints read minus their exact depth; MuJoCo's (narrow-phase) negative
+        distances are replaced, so a contact's sign and depth never depend on the release."""
+        kd = np.zeros(key_dist.shape)
+        for k in range(5):
+            sel = self._key_of_local == k
+            if sel.any():
+                kd[:, k] = depth[:, sel, 1:].max(axis=1)
+        key_dist[:] = np.where(kd > 0.0, -kd, np.maximum(key_dist, 0.0))
 
     def _play(self, Q: np.ndarray, gx: np.ndarray, gm: np.ndarray, jp: np.ndarray,
               cf: np.ndarray, cg: np.ndarray, cd: np.ndarray) -> int:

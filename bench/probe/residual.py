@@ -2,8 +2,10 @@
 needs beyond what gravity and the contacts can provide, per kg of avatar mass.
 
 Inverse dynamics without contacts (``mj_inverse``) gives the wrench W the unactuated root would
-need. Contacts may supply part of it: every avatar-scene contact closer than ``contact_tol``
-(1 cm) can push along its normal inside a friction pyramid (mu = 0.8). The residual is
+need. Contacts may supply part of it: every geometric support contact closer than ``contact_tol``
+(1 cm; bench.probe.contacts: sample points of the avatar's geoms near the floor or furniture,
+from exact distances, not MuJoCo's narrow phase, so the figure is the same on every MuJoCo
+release) can push along the surface normal inside a friction pyramid (mu = 0.8). The residual is
 min over f >= 0 of |W - A f| (non-negative least squares; A maps edge forces to the wrench at
 the root; torque rows in N m, lever 1 m). It is ~0 for a ballistic flight phase or a stance
 whose centre of mass is supported, g = 9.81 N/kg for a body hovering in the air, and grows when
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from adapter.motion.skeleton import Motion
+from bench.probe.contacts import GeometricContacts, pyramid_columns
 from bench.probe.probe import Probe
 
 
@@ -46,27 +49,6 @@ class RootResidual:
                 "root_torque_median": float(np.median(t))}
 
 
-def _contact_columns(m, d, avatar_local: np.ndarray, root: np.ndarray, tol: float,
-                     mu: float) -> np.ndarray:
-    """(6, 4 n) wrench at the root (world) of unit edge forces of the friction pyramids."""
-    n = d.ncon
-    if n == 0:
-        return np.zeros((6, 0))
-    c = d.contact
-    geom, dist = c.geom[:n], c.dist[:n]
-    a0 = avatar_local[geom[:, 0]] >= 0
-    a1 = avatar_local[geom[:, 1]] >= 0
-    keep = (a0 ^ a1) & (dist < tol)
-    if not keep.any():
-        return np.zeros((6, 0))
-    frame = c.frame[:n][keep].reshape(-1, 3, 3)
-    sign = np.where(a1[keep], 1.0, -1.0)[:, None]  # normal points from geom1 to geom2
-    nrm, t1, t2 = sign * frame[:, 0], frame[:, 1], frame[:, 2]
-    edges = np.concatenate([nrm + mu * t1, nrm - mu * t1, nrm + mu * t2, nrm - mu * t2])
-    lever = np.tile(c.pos[:n][keep] - root, (4, 1))
-    return np.concatenate([edges, np.cross(lever, edges)], axis=1).T
-
-
 def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
                   mu: float = 0.8) -> RootResidual:
     """Root residual of ``motion`` in the probe's scene (see the module docstring)."""
@@ -86,8 +68,8 @@ def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
     root_body = int(a.body_ids[0])
     root_dof = int(m.jnt_dofadr[m.body_jntadr[root_body]])
     mass = float(m.body_mass[a.body_ids].sum())
-    local = np.full(m.ngeom, -1)
-    local[a.geom_ids] = np.arange(len(a.geom_ids))
+    contacts = GeometricContacts(probe.exact_depth, a.floor_z)
+    g0, g1 = int(a.geom_ids[0]), int(a.geom_ids[-1]) + 1  # contiguous (checked by the probe)
     force, torque = np.zeros(F), np.zeros(F)
     for t in range(1, F - 1):
         d_free.qpos[:] = qpos[t]
@@ -99,8 +81,8 @@ def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
         wrench = np.concatenate([r[:3], R @ r[3:]])  # rotational dofs are in the body frame
         d.qpos[:] = qpos[t]
         mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        A = _contact_columns(m, d, local, d.xpos[root_body], contact_tol, mu)
+        pts, nrm = contacts.contacts(d.geom_xpos[g0:g1], d.geom_xmat[g0:g1], contact_tol)
+        A = pyramid_columns(pts, nrm, d.xpos[root_body], mu)
         if A.shape[1]:
             f, _ = nnls(A, wrench)
             wrench = wrench - A @ f

@@ -214,7 +214,8 @@ def plot_all(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     paths: list[Path] = []
     cols = set().union(*(r.keys() for r in rows)) if rows else set()
-    multi = len({(float(r["size"]), float(r["yaw_deg"])) for r in rows}) > 1
+    gridded = all("size" in r and "yaw_deg" in r for r in rows)  # a metrics.json has no grid
+    multi = gridded and len({(float(r["size"]), float(r["yaw_deg"])) for r in rows}) > 1
     if multi:
         for m in HEATMAP_METRICS:
             if m in cols or m == "score":

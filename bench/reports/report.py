@@ -15,6 +15,7 @@ from typing import Any
 
 from bench.reports.plots import METRIC_INFO, plot_all
 from bench.studies.score import COMPONENTS, acceptable_region, add_scores, format_region
+from metrics.defined import NA
 
 SUMMARY_METRICS = ("score", "penetration_furniture_max_m", "penetration_floor_max_m",
                    "float_mean_m", "skate_mm", "skate_ratio", "contact_precision",
@@ -30,11 +31,13 @@ padding:2px 6px;text-align:right}th{background:#eee}td.l{text-align:left}
 img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.bad{color:#a00}"""
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: Any, scale: float = 1.0) -> str:
+    """A cell: numbers to 4 significant digits (times ``scale``, the unit of the column's label),
+    undefined (None / NaN) as "n/a"."""
     if v is None:
-        return ""
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else f"{v:.4g}"
+        return NA
+    if isinstance(v, float | int) and not isinstance(v, bool):
+        return NA if math.isnan(float(v)) else f"{float(v) * scale:.4g}"
     return str(v)
 
 
@@ -43,7 +46,8 @@ def _table(header: list[str], rows: list[list[Any]]) -> str:
     body = []
     for r in rows:
         cells = "".join(
-            f"<td{' class=l' if isinstance(v, str) else ''}>{html.escape(_fmt(v))}</td>"
+            f"<td{' class=l' if isinstance(v, str) else ''}>"
+            f"{html.escape(v if isinstance(v, str) else _fmt(v))}</td>"
             for v in r)
         body.append(f"<tr>{cells}</tr>")
     return f"<table><tr>{h}</tr>{''.join(body)}</table>"
@@ -70,20 +74,24 @@ def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = 
              f"<p>Results: {html.escape(source)}; {len(rows)} cells ("
              + ", ".join(f"{html.escape(k)} {v}" for k, v in sorted(counts.items())) + ").</p>"]
     ok = [r for r in rows if r.get("status", "ok") == "ok"]
-    methods = sorted({r["method"] for r in rows})
+    methods = sorted({str(r.get("method", "")) for r in rows})
+    gridded = all("size" in r and "yaw_deg" in r for r in rows)  # a metrics.json has no grid
     if ok:
-        parts.append("<h2>Acceptable region (score &ge; 3) vs the paper (Sec. 9.5)</h2>")
-        region = acceptable_region(rows)
-        parts.append("<pre>" + html.escape(format_region(region)) + "</pre>")
+        if gridded:
+            parts.append("<h2>Acceptable region (score &ge; 3) vs the paper (Sec. 9.5)</h2>")
+            region = acceptable_region(rows)
+            parts.append("<pre>" + html.escape(format_region(region)) + "</pre>")
         parts.append("<h2>Per method (ok cells): median / max</h2>")
         have = [m for m in SUMMARY_METRICS if any(m in r for r in ok)]
         table_rows = []
         for m in methods:
-            mine = [r for r in ok if r["method"] == m]
+            mine = [r for r in ok if str(r.get("method", "")) == m]
             line: list[Any] = [m, len(mine)]
             for metric in have:
                 vals = [r.get(metric) for r in mine]
-                line.append(f"{_fmt(_stat(vals, 'median'))} / {_fmt(_stat(vals, 'max'))}")
+                scale = METRIC_INFO.get(metric, (metric, 1.0))[1]  # the label's unit (cm: x100)
+                line.append(f"{_fmt(_stat(vals, 'median'), scale)} / "
+                            f"{_fmt(_stat(vals, 'max'), scale)}")
             table_rows.append(line)
         parts.append(_table(["method", "cells"] + [METRIC_INFO.get(h, (h,))[0] if h in
                                                    METRIC_INFO else h for h in have],
@@ -101,12 +109,12 @@ def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = 
     if bad:
         parts.append("<h2>Invalid variants and errors</h2>")
         parts.append(_table(["size", "yaw (deg)", "method", "status", "message"],
-                            [[r["size"], r["yaw_deg"], r["method"], r["status"],
+                            [[r.get("size"), r.get("yaw_deg"), r.get("method"), r["status"],
                               r.get("message", "")] for r in bad]))
     parts.append(f"<h2>Cells ({min(len(rows), MAX_CELL_ROWS)} of {len(rows)})</h2>")
     cols = [c for c in CELL_COLUMNS if any(c in r for r in rows)]
-    parts.append(_table(cols, [[(Path(r[c]).name if c == "clip" else r.get(c)) for c in cols]
-                               for r in rows[:MAX_CELL_ROWS]]))
+    parts.append(_table(cols, [[(Path(str(r[c])).name if c == "clip" and c in r else r.get(c))
+                                for c in cols] for r in rows[:MAX_CELL_ROWS]]))
     parts.append("</body></html>")
     path = out / "index.html"
     tmp = out / f".index.{os.getpid()}.tmp"

@@ -241,15 +241,18 @@ def run_clip(job: ClipJob) -> list[dict[str, Any]]:
 
 def metrics_row(metrics: dict[str, Any]) -> dict[str, Any]:
     """The flat numbers of an adapt_clip metrics dict: timing, ``avatar_*`` and ``user_*``."""
-    row: dict[str, Any] = {"adapter_ms_median": float(metrics["adapter_ms_median"]),
-                           "adapter_ms_p99": float(metrics["adapter_ms_p99"]),
+    def num(v: Any) -> float | None:
+        return None if v is None else float(v)
+
+    row: dict[str, Any] = {"adapter_ms_median": num(metrics["adapter_ms_median"]),
+                           "adapter_ms_p99": num(metrics["adapter_ms_p99"]),
                            "method_fault_frames": float(metrics.get("method_fault_frames", 0)),
                            "method_faults": "; ".join(metrics.get("method_faults", [])),
                            "pair_name": metrics.get("pair", "")}
     for side in ("avatar", "user"):
         for k, v in metrics[side].items():
-            if isinstance(v, int | float):
-                row[f"{side}_{k}"] = float(v)
+            if v is None or (isinstance(v, int | float) and not isinstance(v, bool)):
+                row[f"{side}_{k}"] = num(v)  # None: undefined, a null cell ("n/a")
     return row
 
 
@@ -413,15 +416,15 @@ def write_tables(rows: Sequence[dict[str, Any]], out: str | os.PathLike,
 
 def _csv_cell(v: Any) -> Any:
     if v is None:
-        return ""
+        return "n/a"
     if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.6g}"
+        return "n/a" if math.isnan(v) else f"{v:.6g}"
     return v
 
 
 def _fmt(v: Any, fmt: str, scale: float) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "-"
+        return "n/a"  # undefined (no contacts, no steps): never a perfect score
     return fmt.format(v * scale)
 
 

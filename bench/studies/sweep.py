@@ -233,7 +233,9 @@ def build_pair(cell: Cell):
 
     spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object,
                        cp_count=cell.cp_count, seat_raise_m=cell.seat_raise_m)
-    d = write_pair(Path(cell.pair) / "local.xml", _scratch_dir() / "pair", spec)
+    # the variant's folder is named after the source pair, so results carry its name (pair_name)
+    name = Path(cell.pair).resolve().name or "pair"
+    d = write_pair(Path(cell.pair) / "local.xml", _scratch_dir() / name, spec)
     return load_pair(d)
 
 

@@ -82,7 +82,7 @@ def test_contact_error_known_offsets():
     tgt = np.zeros((4, 5, 3))
     tgt[:2, 2] = [0.0, 0.0, 0.05]
     assert M.contact_error(ref, pos=pos, targets=tgt) == pytest.approx(0.05)
-    assert M.contact_error(np.full((4, 5), -1), dist=dist) == 0.0
+    assert M.contact_error(np.full((4, 5), -1), dist=dist) is None  # nothing to measure: n/a
 
 
 def test_penetration_and_float():
@@ -187,3 +187,31 @@ def test_documented_bounds_are_exact():
     dist[1] = np.nextafter(0.02, 0.0)
     c = M.contacts_from_distance(dist)
     assert (c[0] == -1).all() and (c[1] == 0).all()
+
+
+def test_undefined_metrics_are_none_not_perfect():
+    none = np.full((6, 5), -1)
+    some = none.copy()
+    some[2:4, 1] = 0
+    s = M.contact_scores(none, none)  # no reference, nothing claimed
+    assert s["recall"] is None and s["precision"] is None
+    s = M.contact_scores(none, some)  # corridor: no reference, the avatar touches something
+    assert s["recall"] is None and s["precision"] == 0.0
+    s = M.contact_scores(some, none)
+    assert s["recall"] == 0.0 and s["precision"] is None
+    one = np.zeros((1, 2, 2))  # a 1-frame clip: no difference, no frame pair
+    assert M.skate_mm(one, np.zeros((1, 2)), 120.0) is None
+    assert M.skate_ratio(one, np.zeros((1, 2)), 120.0) is None
+    assert all(v is None for v in M.smoothness(np.zeros((2, 4, 3)), 30.0).values())
+    assert M.furniture_penetration(np.zeros(0))["max_m"] is None
+    assert M.ground_float(np.zeros(0)) is None and M.floor_penetration_max(np.zeros(0)) is None
+    assert M.fmt(None) == "n/a" and M.fmt(float("nan")) == "n/a" and M.fmt(0.5, "{:.2f}") == "0.50"
+    assert M.ratio(1.0, 0) is None and M.ratio(1.0, 4) == 0.25
+
+
+def test_floor_penetration_and_float_known_heights():
+    h = np.array([0.02, -0.013, 0.0, 0.005, 0.105])  # lowest body point per frame (m)
+    assert M.floor_penetration_max(h) == pytest.approx(0.013, abs=1e-12)
+    assert M.ground_penetrate(h) == pytest.approx(0.013 / 5, abs=1e-12)
+    # float: above the 5 mm PhysDiff tolerance only: (0.015 + 0.1) / 5
+    assert M.ground_float(h) == pytest.approx((0.015 + 0.1) / 5, abs=1e-12)

@@ -149,8 +149,12 @@ def test_adapt_missing_motion_is_a_clear_error(tmp_path, capsys):
 
 
 def test_demo_runs_three_methods(tmp_path: Path, capsys):
+    """Also: README's demo table is what `demo` prints on the installed MuJoCo (printed
+    precision), so a stale number fails CI; and a rerun agrees with itself (--check-against)."""
+    from bench.evaluation.tables import compare_summaries, format_markdown, readme_table
+
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out)]) == 0
+    assert main(["demo", "--out", str(out), "--markdown"]) == 0
     text = capsys.readouterr().out
     assert "tps" in text and "affine" in text and "naive" in text and "contact recall" in text
     summary = json.loads((out / "summary.json").read_text())
@@ -159,6 +163,17 @@ def test_demo_runs_three_methods(tmp_path: Path, capsys):
         assert (out / m / "avatar.bvh").exists() and (out / m / "paths.png").exists()
     # the paper's method keeps the user's contacts in the remote room; the naive copy loses them
     assert summary["tps"]["avatar"]["contact_recall"] > summary["naive"]["avatar"]["contact_recall"]
+    fresh = format_markdown(summary)
+    assert fresh in text
+    readme = (Path(__file__).resolve().parents[3] / "README.md").read_text()
+    assert readme_table(readme) == fresh, ("README's demo table is stale; paste the table of "
+                                           "`avatar-bench demo --markdown`:\n" + fresh)
+    assert compare_summaries(summary, summary) == []
+    shifted = json.loads(json.dumps(summary))
+    shifted["affine"]["avatar"]["penetration_furniture_max_m"] += 0.0015
+    shifted["naive"]["user"]["contact_recall"] = None
+    bad = compare_summaries(summary, shifted)
+    assert len(bad) == 2 and "penetration_furniture_max_m" in bad[0] + bad[1]
 
 
 def test_perf_benchmark_runs_and_writes_its_keys(cmu_dir, tmp_path, capsys):

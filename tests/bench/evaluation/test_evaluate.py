@@ -38,7 +38,9 @@ def test_identity_pair_on_cmu_walk_gives_equal_metrics(cmu_dir):
     user, avatar = ev.summary["user"], ev.summary["avatar"]
     for k in (*REQUIRED, "root_force_median", "room_exit_frames"):
         assert avatar[k] == user[k], k
-    assert avatar["contact_precision"] == 1.0 and avatar["contact_recall"] == 1.0
+    # a walk past the furniture touches nothing: recall and precision are undefined, not 1.0
+    assert avatar["contact_precision"] is None and avatar["contact_recall"] is None
+    assert user["contact_recall"] is None
     assert avatar["step_length_ratio"] == 1.0 and avatar["adapter_ms_median"] == 2.0
     assert 0.5 < user["step_length_mean_m"] < 0.9  # a real walk's step
     for v in ev.per_frame.values():

@@ -217,4 +217,4 @@ def test_markdown_cells_and_compact_anomaly() -> None:
     md = format_markdown(rows, ("tps", "naive"))
     line = md.splitlines()[-1]
     assert "| 0 · 3 / 7 |" in line and "| 0.0 · 2.1 / 20.0 |" in line
-    assert "| 1.00 · 0.50 / - |" in line and line.endswith("| - |")
+    assert "| 1.00 · 0.50 / n/a |" in line and line.endswith("| - |")

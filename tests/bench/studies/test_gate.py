@@ -58,8 +58,8 @@ def test_unknown_metric_is_an_error_not_a_pass(results: Path, tmp_path: Path, ca
     assert "unknown metric(s) penetraton_max" in capsys.readouterr().err
     with pytest.raises(GateError, match="unknown key"):
         load_rules(_rules(tmp_path, "contact_recall = { minimum = 0.9 }\n"))
-    with pytest.raises(GateError, match="needs min and/or max"):
-        load_rules(_rules(tmp_path, "contact_recall = { allow_nan = true }\n"))
+    with pytest.raises(GateError, match="needs a bound"):
+        load_rules(_rules(tmp_path, "contact_recall = { require = true }\n"))
 
 
 def test_metrics_json_avatar_block(tmp_path: Path, capsys) -> None:
@@ -71,8 +71,10 @@ def test_metrics_json_avatar_block(tmp_path: Path, capsys) -> None:
                                         "contact_recall = { min = 0.9 }\n"
                                         "user_contact_recall = { min = 0.9 }\n"))
     v = check(load_rows(m), rules)
-    assert [x.rule.metric for x in v] == ["penetration_furniture_max_m", "contact_recall"]
-    assert v[0].cells[0][1] == pytest.approx(0.03)  # NaN recall fails unless allow_nan
+    assert [x.rule.metric for x in v] == ["penetration_furniture_max_m"]  # NaN recall: skipped
+    assert v[0].cells[0][1] == pytest.approx(0.03)
+    required = load_rules(_rules(tmp_path, "contact_recall = { min = 0.9, require = true }\n"))
+    assert [x.rule.metric for x in check(load_rows(m), required)] == ["contact_recall"]
 
 
 def test_errored_cells_fail_the_gate(tmp_path: Path) -> None:
@@ -86,6 +88,72 @@ def test_errored_cells_fail_the_gate(tmp_path: Path) -> None:
     v = check(rows, [load_rules(_rules(tmp_path, "contact_recall = { min = 0.9 }\n"))[0]])
     assert len(v) == 1 and v[0].rule.metric == "status"
     assert "solver diverged" in v[0].cells[0][1]
+
+
+def test_null_metric_is_skipped_unless_required(tmp_path: Path, capsys) -> None:
+    m = tmp_path / "metrics.json"
+    m.write_text(json.dumps({"method": "tps", "avatar": {"contact_recall": None,
+                                                          "jerk_mean": 40.0},
+                             "user": {"contact_recall": None, "jerk_mean": 50.0}}))
+    ok = _rules(tmp_path, "contact_recall = { min = 0.95 }\njerk_mean = { max_ratio_to_user = 1.3 }\n")
+    assert main(["gate", "--results", str(m), "--rules", str(ok)]) == 0
+    out = capsys.readouterr().out
+    assert "skipped: contact_recall undefined (n/a) in 1 cell" in out
+    req = _rules(tmp_path, "contact_recall = { min = 0.95, require = true }\n")
+    assert main(["gate", "--results", str(m), "--rules", str(req)]) == 1
+
+
+def test_relative_rules_against_the_user(tmp_path: Path, capsys) -> None:
+    rows = [{"status": "ok", "cell_id": f"c{i}", "penetration_furniture_max_m": a,
+             "user_penetration_furniture_max_m": u, "jerk_mean": j, "user_jerk_mean": uj}
+            for i, (a, u, j, uj) in enumerate([(0.05, 0.045, 60.0, 50.0),   # user's own fault
+                                               (0.025, 0.0, 70.0, 50.0),    # avatar +2.5 cm
+                                               (0.0, 0.0, 40.0, 0.0)])]     # user jerk 0
+    rules = [*load_rules(_rules(tmp_path, "penetration_furniture_max_m = { max_over_user = 0.01 }\n"
+                                          "jerk_mean = { max_ratio_to_user = 1.3 }\n"))]
+    v = {x.rule.metric: [c[0] for c in x.cells] for x in check(rows, rules)}
+    assert v["penetration_furniture_max_m"] == ["c1"]
+    assert v["jerk_mean"] == ["c1", "c2"]  # 70 > 1.3 x 50; 40 > 1.3 x 0
+    assert "user + 0.01" in rules[0].text() and "1.3 x user" in rules[1].text()
+    # absolute and relative together
+    both = load_rules(_rules(tmp_path, "jerk_mean = { max = 65.0, max_ratio_to_user = 2.0 }\n"))
+    assert [c[0] for c in check(rows[:2], both)[0].cells] == ["c1"]
+    with pytest.raises(GateError, match="user_jerk_mean"):
+        check([{"status": "ok", "jerk_mean": 1.0}], rules[1:])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("jerk_mean = { min = 5.0, max = 1.0 }", "min 5 > max 1"),
+    ("jerk_mean = { max = inf }", "must be finite"),
+    ("jerk_mean = { max = nan }", "must be finite"),
+    ("jerk_mean = { max = '3' }", "must be a number"),
+    ("jerk_mean = { max = 1.0, require = 1 }", "true or false"),
+    ("jerk_mean = { max_ratio_to_user = 0 }", "must be > 0"),
+    ("user_jerk_mean = { max_over_user = 1 }", "relative to the user"),
+    ("jerk_mean = 3", "inline table"),
+])
+def test_bad_rules_are_one_line_exit_2(results: Path, tmp_path: Path, capsys, text, message):
+    rules = _rules(tmp_path, text + "\n")
+    assert main(["gate", "--results", str(results), "--rules", str(rules)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_string_column_and_bad_results_files_exit_2(results: Path, tmp_path: Path, capsys):
+    rules = _rules(tmp_path, "clip = { max = 1.0 }\n")
+    assert main(["gate", "--results", str(results), "--rules", str(rules)]) == 2
+    assert "not a numeric metric" in capsys.readouterr().err
+    ok_rules = _rules(tmp_path, "contact_recall = { min = 0.5 }\n")
+    lst = tmp_path / "list.json"
+    lst.write_text("[1, 2, 3]")
+    garbage = tmp_path / "garbage.csv"
+    garbage.write_bytes(b"\x00\xff\xfe not,a\n\"csv\n1,2,3,4\n")
+    text = tmp_path / "notes.csv"
+    text.write_text("hello,world\n1,2\n")
+    for bad in (lst, garbage, text, tmp_path / "missing.parquet"):
+        assert main(["gate", "--results", str(bad), "--rules", str(ok_rules)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert str(bad.name) in err and len(err.splitlines()) == 1, err
 
 
 # ------------------------------------------------------------ plausibility score and tuning

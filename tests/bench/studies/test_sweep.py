@@ -334,3 +334,11 @@ def test_a_cell_write_failing_midway_leaves_no_partial_cell(tmp_path: Path, monk
     assert json.loads(final.read_text()) == old  # the previous complete cell is untouched
     assert sorted(p.name for p in sweep.cells_dir(out).iterdir()) == ["c1.json"]
     assert sweep.finished_ids(out) == {"c1"} and len(replaced) == 1
+
+
+def test_variant_pair_carries_the_source_pair_name() -> None:
+    from bench.studies.sweep import build_pair
+    from mjcf_scenes.loader import pair_dir
+
+    pair = build_pair(Cell(pair=str(pair_dir("office")), clip="default", size=-0.1, yaw_deg=15.0))
+    assert pair.name == "office"  # the results' pair_name column, not the scratch folder's name
