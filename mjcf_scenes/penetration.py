@@ -36,6 +36,10 @@ half-length along z; cylinder radius and half-height).
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linprog, minimize
+from scipy.spatial import ConvexHull
+
+from mjcf_scenes.scene import _primitive_sd
 
 _INVPHI = (np.sqrt(5.0) - 1.0) / 2.0
 GOLDEN_ITERS = 36  # 0.618^36 ~ 3e-8 of the segment length
@@ -248,8 +252,6 @@ def _convex_depth(body: str, a: np.ndarray, b: np.ndarray | None, h: np.ndarray,
     is projected back into the body and phi~ evaluated there exactly, so the result never
     exceeds the true depth.
     """
-    from scipy.optimize import linprog, minimize
-
     out = np.zeros(len(a))
     for i in range(len(a)):
         P = np.asarray(planes[i] if planes.ndim == 3 else planes, float)
@@ -290,14 +292,10 @@ def _convex_depth(body: str, a: np.ndarray, b: np.ndarray | None, h: np.ndarray,
 def primitive_signed_distance(kind: str, q: np.ndarray, size: np.ndarray) -> np.ndarray:
     """Signed distance (N,) of local points q (N, 3) to primitives of one kind, sizes (N, 3)
     (the scenes' exact formula, one geom per point; negative inside)."""
-    from mjcf_scenes.scene import _primitive_sd
-
     return _primitive_sd(kind, np.asarray(q, float)[:, None, :], np.asarray(size, float))[:, 0]
 
 
 def hull_planes(vertices: np.ndarray) -> np.ndarray:
     """(P, 4) planes [n, b] (unit outward n, inside n . x <= b) of the convex hull of (V, 3)."""
-    from scipy.spatial import ConvexHull
-
     eq = ConvexHull(np.asarray(vertices, float)).equations  # n . x + off <= 0 inside
     return np.concatenate([eq[:, :3], -eq[:, 3:4]], axis=1)
