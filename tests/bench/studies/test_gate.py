@@ -251,7 +251,8 @@ def test_values_exactly_on_the_bounds_pass(tmp_path: Path) -> None:
     assert hi.ok(0.02) and not hi.ok(math.nextafter(0.02, 1.0))
     assert lo.ok(0.9) and not lo.ok(math.nextafter(0.9, 0.0))
     both = Rule("m", min=0.9, max=0.9)
-    assert both.ok(0.9) and not both.ok(float("nan")) and Rule("m", 0, 1, True).ok(float("nan"))
+    # undefined (NaN / None) is skipped, so it passes, unless the rule requires a value
+    assert both.ok(0.9) and both.ok(float("nan")) and not Rule("m", 0, 1, require=True).ok(None)
     rows = [{"cell_id": "a", "status": "ok", "m": 0.02, "r": 0.9},
             {"cell_id": "b", "status": "ok", "m": math.nextafter(0.02, 1.0), "r": 0.9}]
     rules = load_rules(_rules(tmp_path, "m = { max = 0.02 }\nr = { min = 0.9 }\n"))
