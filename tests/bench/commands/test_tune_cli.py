@@ -20,12 +20,13 @@ OBJECTIVE = """
 [objective]
 penetration_furniture_max_m = 10.0
 heading_error_mean_deg = 0.01
-contact_recall = -1.0
+jerk_mean = 0.001
 [constraints]
 rules = "bench/gates.toml"
 """
+# (not contact_recall: 75_18 touches no furniture, its recall is undefined, n/a, in every cell)
 WEIGHTS = {"penetration_furniture_max_m": 10.0, "heading_error_mean_deg": 0.01,
-           "contact_recall": -1.0}
+           "jerk_mean": 0.001}
 
 
 def _j(rows: list[dict]) -> float:
