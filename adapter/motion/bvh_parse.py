@@ -80,6 +80,14 @@ class Lines:
             raise self.err(f"{what} is {tok}")
         return v
 
+    def name_rest(self) -> list[str]:
+        """Tokens left on the current line before a '{' (a joint name with spaces, as 3ds Max
+        writes "JOINT Bip01 L Thigh"), consumed."""
+        out = []
+        while self._pending and self._pending[-1] != "{":
+            out.append(self._pending.pop())
+        return out
+
     def rest_of_line(self) -> list[str]:
         out, self._pending = self._pending[::-1], []
         return out
@@ -138,6 +146,7 @@ def parse_hierarchy(lines: Lines) -> list[Joint]:
 
 def _open_joint(lines: Lines, joints: list[Joint], name: str, parent: int) -> None:
     line = lines.lineno
+    name = " ".join([name, *lines.name_rest()])
     if any(j.name == name for j in joints):
         raise lines.err(f"joint name {name!r} is used twice (first at line "
                         f"{next(j.line for j in joints if j.name == name)}); names must be "

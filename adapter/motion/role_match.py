@@ -62,17 +62,22 @@ def split_name(name: str) -> tuple[str | None, str]:
         side = _SIDE_WORDS[words[i]]
         # words before a side word in the middle are a rig prefix ("Bip01 L Hand")
         words = words[i + 1:] if 0 < i < len(words) - 1 else words[:i] + words[i + 1:]
-    elif words and words[0].startswith(("left", "right")) and words[0] not in _SIDE_WORDS:
-        n = 4 if words[0].startswith("left") else 5
-        side, words = _SIDE_WORDS[words[0][:n]], [words[0][n:], *words[1:]]
-    elif words and words[0][:1] in "lr" and len(words[0]) > 1:
-        rest = words[0][1:]
-        if any(rest == w or (rest.startswith(w) and not rest[len(w):].isalpha())
-               for w in _PART_WORDS):
-            side, words = words[0][0], [rest, *words[1:]]
+    elif any(w.startswith(("left", "right")) for w in words):
+        # a side glued to the part ("LEFTHAND"), maybe after a rig prefix ("Character1_")
+        i = next(k for k, w in enumerate(words) if w.startswith(("left", "right")))
+        n = 4 if words[i].startswith("left") else 5
+        side, words = _SIDE_WORDS[words[i][:n]], [words[i][n:], *words[i + 1:]]
+    else:  # "lhand", "rShldr" glued, maybe after a rig prefix ("Character1_lhand")
+        for i, w in enumerate(words):
+            rest = w[1:]
+            if w[:1] in "lr" and any(rest == p or (rest.startswith(p) and not
+                                                   rest[len(p):].isalpha())
+                                     for p in _PART_WORDS):
+                side, words = w[0], [rest, *words[i + 1:]]
+                break
     # a rig prefix without a side word ("Bip01 Head", "Character1_Hips"): the longest tail of
     # the words that is a part word names the joint
-    for i in range(1, len(words)):
+    for i in range(len(words)):
         tail = "".join(words[i:])
         if tail in _PART_WORDS or _DIGITS.sub("", tail) in _PART_WORDS:
             return side, tail

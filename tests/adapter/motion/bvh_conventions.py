@@ -188,6 +188,12 @@ MAKEHUMAN = {"Hips": "hip", "Spine": "abdomen", "Spine1": "chest", "Neck": "neck
                  ("Hand", "hand"), ("UpLeg", "thigh"), ("Leg", "shin"), ("Foot", "foot"),
                  ("ToeBase", "toe"))}}
 MIXAMO7 = {n: f"mixamorig7:{n}" for n, _, _ in JOINTS}
+BIPED = {"Hips": "Bip01 Pelvis", "Spine": "Bip01 Spine", "Spine1": "Bip01 Spine1",
+         "Neck": "Bip01 Neck", "Head": "Bip01 Head", **{
+             f"{s}{a}": f"Bip01 {s[0]} {b}" for s in ("Left", "Right") for a, b in (
+                 ("Shoulder", "Clavicle"), ("Arm", "UpperArm"), ("ForeArm", "Forearm"),
+                 ("Hand", "Hand"), ("UpLeg", "Thigh"), ("Leg", "Calf"), ("Foot", "Foot"),
+                 ("ToeBase", "Toe0"))}}
 
 #: file name -> convention (the synthetic files of tests/adapter/motion/data/conventions)
 FILES: dict[str, Convention] = {
@@ -203,6 +209,8 @@ FILES: dict[str, Convention] = {
     "inches.bvh": Convention(unit=0.0254),
     "giant_rig.bvh": Convention(unit=0.01 / 2.1, names=MIXAMO7),
     "rest_offset_absolute.bvh": Convention(root_offset="rest"),
+    # 3ds Max Biped: names with spaces, z up, inches
+    "biped_zup_inches.bvh": Convention(names=BIPED, unit=0.0254, up="z"),
 }
 
 

@@ -1,6 +1,6 @@
 """Any humanoid BVH in: exporter conventions give the same world motion, units, axes and roles.
 
-The files in data/conventions are one synthetic walk (bvh_conventions.walker) written in eleven
+The files in data/conventions are one synthetic walk (bvh_conventions.walker) written in twelve
 conventions by bvh_conventions.write (scipy Euler angles, no code of the reader). The property
 test applies random renamings, units, up axes and root-OFFSET conventions to a CMU clip.
 """
@@ -47,6 +47,7 @@ EXPECT = {  # file -> (unit name, metres per unit, up axis, roles that differ fr
     "inches.bvh": ("inch", 0.0254, "y", {}),
     "giant_rig.bvh": ("fitted", None, "y", {}),
     "rest_offset_absolute.bvh": ("cm", 0.01, "y", {}),
+    "biped_zup_inches.bvh": ("inch", 0.0254, "z", {}),
 }
 
 
@@ -153,6 +154,7 @@ STYLES = {
     ".l": lambda s, r: r.lower() + ("." + s if s else ""),
     "lower": lambda s, r: (s + r).lower(),
     "UPPER": lambda s, r: ({"l": "LEFT", "r": "RIGHT", "": ""}[s] + r).upper(),
+    "Bip01 L": lambda s, r: "Bip01 " + ({"l": "L ", "r": "R ", "": ""}[s]) + r,
 }
 
 
@@ -171,9 +173,9 @@ def cmu_clip(cmu_dir):
     return out
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(clip=st.sampled_from(["07_01.bvh", "75_17.bvh"]), style=st.sampled_from(sorted(STYLES)),
-       ns=st.sampled_from(["", "rig:", "mixamorig4:", "Char|"]),
+       ns=st.sampled_from(["", "rig:", "mixamorig4:", "Char|", "Character1_"]),
        unit=st.sampled_from([1.0, 0.01, 0.001, 0.0254]), up=st.sampled_from(["y", "z"]),
        root_offset=st.sampled_from(["zero", "rest"]))
 def test_renaming_units_axes_and_root_offset_keep_world_motion_and_roles(
