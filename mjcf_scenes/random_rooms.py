@@ -160,11 +160,13 @@ def _poly_gap(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def random_room(rng: np.random.Generator, n_pieces: int | None = None,
-                kinds: tuple[str, ...] = KINDS, gap: float = GAP_M, name: str = "random_room"
-                ) -> RandomRoom:
+                kinds: tuple[str, ...] = KINDS, gap: float = GAP_M, name: str = "random_room",
+                wall_gap: float | None = None) -> RandomRoom:
     """A random valid room (see the module docstring). ``n_pieces`` 1-4 (random if None); a
     piece that does not fit after 200 random placements is dropped (at least one is kept, by
-    drawing a new room)."""
+    drawing a new room). ``wall_gap`` (default ``gap``): free floor between a piece and the
+    walls."""
+    wall_gap = gap if wall_gap is None else wall_gap
     for _ in range(100):
         lx, ly = _u(rng, 4.0, 7.0), _u(rng, 4.0, 7.0)
         n = int(rng.integers(1, 5)) if n_pieces is None else n_pieces
@@ -176,7 +178,8 @@ def random_room(rng: np.random.Generator, n_pieces: int | None = None,
             for _try in range(200):
                 p = Placed("", item, _u(rng, 0, lx), _u(rng, 0, ly), _u(rng, -180, 180))
                 fp = p.footprint_world()
-                if (fp.min(axis=0) < gap).any() or (fp.max(axis=0) > [lx - gap, ly - gap]).any():
+                if (fp.min(axis=0) < wall_gap).any() or \
+                        (fp.max(axis=0) > [lx - wall_gap, ly - wall_gap]).any():
                     continue
                 if all(_poly_gap(fp, o.footprint_world()) >= gap for o in placed):
                     counts[kind] = counts.get(kind, 0) + 1

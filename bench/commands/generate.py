@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from adapter.motion.bvh import write_bvh
@@ -16,13 +17,17 @@ HELP = "generate a user motion in a local scene (BVH + CLIP.labels.csv)"
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", required=True, help="local scene MJCF, or a shipped pair name "
                    "(office, lounge, corridor: uses its local.xml)")
-    p.add_argument("--script", help="action script TOML (default: walk in, sit on each seat, "
-                   "touch each table, walk out)")
+    p.add_argument("--script", help="action script TOML (default: walk in at a free entrance, "
+                   "sit on each seat, touch each table/desk/counter, walk past the other "
+                   "furniture, walk out across the room)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--skeleton", default="cmu", choices=["cmu", "mixamo"],
                    help="built-in skeleton (default cmu)")
     p.add_argument("--fps", type=float, default=120.0, help="frame rate (default 120)")
     p.add_argument("--out", required=True, help="output CLIP.bvh (labels go to CLIP.labels.csv)")
+    p.add_argument("--skip-unreachable", action="store_true",
+                   help="leave out a scripted action that cannot be done (one line on stderr "
+                        "names it, the object and the reason) instead of stopping")
 
 
 def labels_path(bvh: str | Path) -> Path:
@@ -42,8 +47,12 @@ def load_scene_arg(arg: str):  # noqa: ANN201 - returns mjcf_scenes.Scene
 def run(args: argparse.Namespace) -> int:
 
     scene = load_scene_arg(args.scene)
+    skipped: list[str] = []
     motion, labels = generate(scene, args.script, skeleton_by_name(args.skeleton), args.fps,
-                              args.seed)
+                              args.seed, skip_unreachable=args.skip_unreachable,
+                              skipped=skipped)
+    for msg in skipped:
+        print(f"skipped: {msg}", file=sys.stderr)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_bvh(motion, out)

@@ -18,6 +18,7 @@ from bench.motion_gen.gait import GenConfig
 from bench.motion_gen.pose import Poser
 from bench.motion_gen.profiles import left_of
 from bench.motion_gen.skeletons import ANKLE_HEIGHT
+from bench.motion_gen.static_pose import StaticPoses
 
 
 @dataclass
@@ -62,6 +63,7 @@ class BuilderBase:
         self.objects = dict(scene.objects)
         self.footprints = {n: o.footprint() for n, o in self.objects.items()}
         self.room = np.asarray(scene.room) if getattr(scene, "room", None) is not None else None
+        self._static_poses: StaticPoses | None = None
 
     # -- helpers -------------------------------------------------------------------------------
     def _obj(self, name: Any, k: int, kind: str) -> Any:
@@ -73,6 +75,12 @@ class BuilderBase:
         if kind == "seat" and getattr(obj, "seat_center", None) is None:
             raise BenchError(f"script action {k}: object {name!r} has no seat")
         return obj
+
+    def static_poses(self) -> StaticPoses:
+        """The probe-checked static pose solver of this scene (built once)."""
+        if self._static_poses is None:
+            self._static_poses = StaticPoses(self.scene, self.poser)
+        return self._static_poses
 
     def standing(self, xy: np.ndarray, heading: float) -> BodyState:
         c = self.cfg

@@ -48,7 +48,8 @@ class GenConfig:
     stand_height: float = 0.935  # pelvis height standing (legs at ~98 % extension)
     stance_half_width: float = 0.09
     plan_clearance: float = 0.45  # footprints grown by this for path planning
-    body_radius: float = 0.2  # the walking pelvis path keeps this from every footprint
+    body_radius: float = 0.3  # the walking pelvis path keeps this from every footprint (the
+    # whole body: swinging feet reach 0.25 m ahead and 0.15 m aside, hands 0.3 m aside)
     turn_rate: float = 2.8  # rad/s (160 deg/s), mean rate turning on the spot
     lateral_acc: float = 0.6  # m/s^2, walking slows in curves to keep v^2 kappa below this
     sit_time: float = 1.5

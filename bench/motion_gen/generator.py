@@ -4,13 +4,20 @@
 (walk, run, turn, sit, stand, touch, lean, foot_on_seat, idle) into a clip in a local scene:
 
 - footsteps are planned along a collision-free path (visibility graph around the furniture
-  footprints, corners rounded); each foot is planted (fixed, flat) or swinging on a smooth arc
+  footprints, corners rounded; the whole body keeps GenConfig.body_radius from every piece,
+  and a wider search of clearances, corner roundings and approaches runs before giving up,
+  bench.motion_gen.locomotion); each foot is planted (fixed, flat) or swinging on a smooth arc
   (quintic horizontal progress, lift first and land last so a foot low over the floor does
   not slide);
 - the pelvis follows the path with a speed ramp at both ends, a vertical bob and a lean that
   grow with speed, and is lowered wherever a planted foot would be out of reach (a smoothed
   deficit: never higher than reachable);
-- legs and arms by analytic two-bone IK (bench.motion_gen.pose), arms swing opposite to the legs;
+- legs and arms by analytic two-bone IK (bench.motion_gen.pose) on a bend plane that cannot turn
+  over, knees bending within 50 deg of the heading; arms swing opposite to the legs;
+- where to stand to touch a top and how to sit on a seat are chosen from candidate poses the
+  MuJoCo probe finds clear of the real geometry (bench.motion_gen.static_pose): a solid counter
+  is reached with arm and trunk lean and the hips back, a high stool with the thighs clear of
+  its edge (feet off the floor if need be);
 - sitting, standing up, touching/leaning on a table and a foot on a seat blend pelvis, trunk,
   hand and foot targets with quintic (C2) profiles; every segment starts and ends at rest, so
   the joint trajectories are C1 across transitions.
@@ -33,7 +40,7 @@ import numpy as np
 
 from adapter.motion.skeleton import Motion, Skeleton, fk
 from bench.errors import BenchError
-from bench.motion_gen.builder import concat_segments
+from bench.motion_gen.builder import BodyState, concat_segments
 from bench.motion_gen.contacts import contact_measures, foot_sole_points, probe_agrees
 from bench.motion_gen.gait import RUN, STEP_IN_PLACE, T_FLAT, WALK, Gait, GenConfig
 from bench.motion_gen.interactions import Interactions
@@ -65,13 +72,53 @@ class Builder(Interactions):
     """The clip under construction: locomotion and interaction segments on one scene."""
 
 
+def _run_action(b: Builder, st: BodyState, k: int, a: Action, cfg: GenConfig) -> BodyState:
+    """Add the segments of script action ``k`` to ``b``; the state after it."""
+    P = a.params
+    if a.type in ("walk", "run"):
+        b._require_standing(st, k, a.type)
+        wps = [np.asarray(w, float) for w in P.get("waypoints", [])]
+        if "to" in P:
+            wps.append(np.asarray(P["to"], float))
+        if not wps:
+            raise BenchError(f"script action {k} ({a.type}): needs 'to' or 'waypoints'")
+        he = P.get("heading_deg")
+        st = b.walk_to(st, wps[-1], k, cfg.walk if a.type == "walk" else cfg.run, a.type,
+                       waypoints=wps[:-1],
+                       heading_end=None if he is None else np.deg2rad(float(he)))
+    elif a.type == "turn":
+        b._require_standing(st, k, "turn")
+        if "heading_deg" in P:
+            h1 = np.deg2rad(float(P["heading_deg"]))
+        else:
+            h1 = st.heading + np.deg2rad(float(P.get("by_deg", 90.0)))
+        st = b.locomote(st, None, float(h1), cfg.walk, "turn")
+    elif a.type == "sit":
+        st = b.sit(st, P.get("object"), float(P.get("hold", 2.0)), k)
+    elif a.type == "stand":
+        st = b.stand(st, k)
+    elif a.type in ("touch", "lean"):
+        hands = (0, 1) if a.type == "lean" else ((0,) if P.get("hand") == "left" else (1,))
+        st = b.hands_on(st, P.get("object"), hands, float(P.get("hold", 1.5)), k, a.type)
+    elif a.type == "foot_on_seat":
+        st = b.foot_on_seat(st, P.get("object"), 0 if P.get("foot") == "left" else 1,
+                            float(P.get("hold", 1.5)), k)
+    elif a.type == "idle":
+        st = b.idle(st, float(P.get("duration", 2.0)))
+    return st
+
+
 def generate(scene: Any, script: Script | list[dict[str, Any]] | str | Path | None = None,
              skeleton: Skeleton | None = None, fps: float = 120.0, seed: int = 0,
-             config: GenConfig | None = None) -> tuple[Motion, Labels]:
+             config: GenConfig | None = None, skip_unreachable: bool = False,
+             skipped: list[str] | None = None) -> tuple[Motion, Labels]:
     """Generate a user clip and its labels in ``scene`` (a Scene or a SpacePair's local room).
 
     ``script``: a Script, a list of action tables, a TOML path, or None for ``default_script``.
-    Deterministic for a given seed (the seed jitters cadence and idle sway).
+    Deterministic for a given seed (the seed jitters cadence and idle sway). An action that
+    cannot be done raises a BenchError naming the action, the object and the reason; with
+    ``skip_unreachable`` it is left out instead (a 'stand' after a left-out 'sit' too) and its
+    one-line reason appended to ``skipped``.
     """
     scene = scene_of(scene)
     skeleton = skeleton or cmu_skeleton()
@@ -94,38 +141,24 @@ def generate(scene: Any, script: Script | list[dict[str, Any]] | str | Path | No
         h = script.start_heading
     st = b.standing(np.asarray(p, float), float(h))
     st = b.push(st, b._static(st, int(0.3 * fps), "idle"))
+    skip_stand = False
     for k, a in enumerate(script.actions):
-        P = a.params
-        if a.type in ("walk", "run"):
-            b._require_standing(st, k, a.type)
-            wps = [np.asarray(w, float) for w in P.get("waypoints", [])]
-            if "to" in P:
-                wps.append(np.asarray(P["to"], float))
-            if not wps:
-                raise BenchError(f"script action {k} ({a.type}): needs 'to' or 'waypoints'")
-            he = P.get("heading_deg")
-            st = b.walk_to(st, wps[-1], k, cfg.walk if a.type == "walk" else cfg.run, a.type,
-                           waypoints=wps[:-1],
-                           heading_end=None if he is None else np.deg2rad(float(he)))
-        elif a.type == "turn":
-            b._require_standing(st, k, "turn")
-            if "heading_deg" in P:
-                h1 = np.deg2rad(float(P["heading_deg"]))
-            else:
-                h1 = st.heading + np.deg2rad(float(P.get("by_deg", 90.0)))
-            st = b.locomote(st, None, float(h1), cfg.walk, "turn")
-        elif a.type == "sit":
-            st = b.sit(st, P.get("object"), float(P.get("hold", 2.0)), k)
-        elif a.type == "stand":
-            st = b.stand(st, k)
-        elif a.type in ("touch", "lean"):
-            hands = (0, 1) if a.type == "lean" else ((0,) if P.get("hand") == "left" else (1,))
-            st = b.hands_on(st, P.get("object"), hands, float(P.get("hold", 1.5)), k, a.type)
-        elif a.type == "foot_on_seat":
-            st = b.foot_on_seat(st, P.get("object"), 0 if P.get("foot") == "left" else 1,
-                                float(P.get("hold", 1.5)), k)
-        elif a.type == "idle":
-            st = b.idle(st, float(P.get("duration", 2.0)))
+        if skip_stand and a.type == "stand":
+            skip_stand = False
+            if skipped is not None:
+                skipped.append(f"script action {k} (stand): left out with the sit before it")
+            continue
+        n_segs, st0 = len(b.segs), st
+        try:
+            st = _run_action(b, st, k, a, cfg)
+        except BenchError as e:
+            if not skip_unreachable:
+                raise
+            del b.segs[n_segs:]
+            st = st0
+            skip_stand = a.type == "sit"
+            if skipped is not None:
+                skipped.append(str(e))
     st = b.push(st, b._static(st, int(0.3 * fps), "idle" if not st.seated_on else "seated"))
 
     ch, actions, intended, _ = concat_segments(b.segs)

@@ -26,13 +26,14 @@ class Locomotion(BuilderBase):
     """Walk, run and turn segments."""
 
     def locomote(self, st: BodyState, path: np.ndarray | None, heading_end: float | None,
-                 gait: Gait, action: str) -> BodyState:
-        """Walk/run along ``path`` (N, 2) from the current position, or turn on the spot."""
+                 gait: Gait, action: str, corner: float = 0.35) -> BodyState:
+        """Walk/run along ``path`` (N, 2) from the current position (corners rounded over
+        ``corner`` m), or turn on the spot."""
         c, fps = self.cfg, self.fps
         jit = 1.0 + 0.03 * self.rng.uniform(-1, 1)
         gait = replace(gait, cadence=gait.cadence * jit)
         if path is not None:
-            xy_p, s_p = smooth_polyline(np.vstack([st.xy, path]))
+            xy_p, s_p = smooth_polyline(np.vstack([st.xy, path]), corner)
         if path is not None and s_p[-1] > 0.02:
             d = np.gradient(xy_p, axis=0)
             tang = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
@@ -167,43 +168,138 @@ class Locomotion(BuilderBase):
                 prev_land = b
         return pitch
 
-    def walk_to(self, st: BodyState, goal: np.ndarray, k: int, gait: Gait, action: str,
-                approach: np.ndarray | None = None, heading_end: float | None = None,
-                waypoints: list[np.ndarray] | None = None) -> BodyState:
-        """Plan around the furniture to ``goal`` (arriving along ``approach`` if given)."""
-        what = f"script action {k} ({action})"
-        fps_ = list(self.footprints.values())
-        pts = [st.xy]
-        stops = list(waypoints or []) + [goal]
-        pre = None
-        if not waypoints and np.linalg.norm(goal - st.xy) < 0.05:
-            return st  # already there
-        far = np.linalg.norm(goal - st.xy) > 0.9
-        if approach is not None and (waypoints or far or (goal - st.xy) @ approach > 0.3):
-            pre = goal - 0.6 * approach
-            stops[-1:] = [pre, goal]
-        for j, q in enumerate(stops):
-            if pre is not None and j == len(stops) - 1:
-                pts.append(q)  # the last straight approach, checked below
-                continue
-            leg = plan_path(pts[-1], np.asarray(q, float), fps_, self.cfg.plan_clearance,
-                            self.room, what)
-            pts.extend(leg[1:])
-        path = np.array(pts)
-        xy_s, _ = smooth_polyline(path)
+    PLAN_CLEARANCES = (0.45, 0.55, 0.38, 0.32)  # m, footprints grown by (first = cfg's)
+    CORNERS = (0.35, 0.2, 0.1)  # m, corner rounding tried per clearance
+    APPROACH = (0.6, 0.45, 0.3)  # m, straight final approach lengths tried
+
+    def _path_conflict(self, xy_s: np.ndarray, what: str) -> BenchError | None:
+        """Why a smoothed path ``xy_s`` (N, 2) is not walkable, or None: the whole body (arms
+        and swinging feet, cfg.body_radius) keeps clear of every footprint, except within
+        0.75 m of the path's ends, where it may come as close as the end itself (leaving a
+        seat, arriving at a top), and 0.15 m from the walls."""
+        r = self.cfg.body_radius
+        ends = (np.linalg.norm(xy_s - xy_s[0], axis=1) < 0.75,
+                np.linalg.norm(xy_s - xy_s[-1], axis=1) < 0.75)
         for name, fp in self.footprints.items():
             d = polygon_signed_distance(xy_s, fp)
-            if d.min() < self.cfg.body_radius:
-                j = int(d.argmin())
-                raise BenchError(f"{what}: the path passes {max(d[j], 0):.2f} m from {name!r} "
-                                 f"at {np.round(xy_s[j], 2).tolist()} (< body radius "
-                                 f"{self.cfg.body_radius} m)")
+            allowed = np.full(len(d), r)
+            for near, d_end in zip(ends, (d[0], d[-1]), strict=True):
+                allowed = np.where(near, np.minimum(allowed, d_end - 0.03), allowed)
+            if (d < allowed).any():
+                j = int(np.argmax(allowed - d))
+                return BenchError(f"{what}: the path passes {max(d[j], 0):.2f} m from {name!r} "
+                                  f"at {np.round(xy_s[j], 2).tolist()} (< body clearance {r} m)")
         if self.room is not None and (polygon_signed_distance(xy_s, self.room) > -0.15).any():
-            raise BenchError(f"{what}: the path leaves the room (or comes within 0.15 m of a wall)")
+            return BenchError(f"{what}: the path leaves the room (or comes within 0.15 m of a "
+                              "wall)")
+        return None
+
+    def _step_out(self, p: np.ndarray, r: float) -> np.ndarray | None:
+        """A point straight away from the furniture nearest to ``p`` (closer than ``r``) where
+        the body has ``r`` of room (leaving a seat or a top before planning around), or None
+        when ``p`` is clear or the way out is blocked."""
+        if not self.footprints:
+            return None
+        d = {n: float(polygon_signed_distance(p[None], fp)[0]) for n, fp in self.footprints.items()}
+        name = min(d, key=d.get)
+        if d[name] >= r:
+            return None
+        fp = self.footprints[name]
+        e = 1e-4
+        dd = polygon_signed_distance(p + np.array([[e, 0], [-e, 0], [0, e], [0, -e]]), fp)
+        g = np.array([dd[0] - dd[1], dd[2] - dd[3]])
+        if np.linalg.norm(g) < 1e-9:
+            return None
+        q = p + g / np.linalg.norm(g) * (r + 0.03 - d[name])
+        others = [float(polygon_signed_distance(q[None], f)[0]) for n, f in self.footprints.items()
+                  if n != name]
+        if (others and min(others) < 0.2) or (self.room is not None
+                                               and polygon_signed_distance(q[None], self.room)[0] > -0.2):
+            return None
+        return q
+
+    def _plan_walk(self, start: np.ndarray, goal: np.ndarray, waypoints: list[np.ndarray],
+                   approach: np.ndarray | None, what: str
+                   ) -> tuple[np.ndarray, float]:
+        """(polyline (N, 2) from ``start``, corner rounding m) of the first walkable plan: the
+        configured clearance and corner rounding first, then the wider search (other
+        clearances, tighter corners, shorter final approaches). The first failure's
+        BenchError when none is walkable."""
+        fps_ = list(self.footprints.values())
+        far = np.linalg.norm(goal - start) > 0.9
+        use_pre = approach is not None and (bool(waypoints) or far
+                                            or (goal - start) @ approach > 0.3)
+        pres: tuple[float | None, ...] = (*self.APPROACH, None) if use_pre else (None,)
+        clear = (self.cfg.plan_clearance,) + tuple(r for r in self.PLAN_CLEARANCES
+                                                    if r != self.cfg.plan_clearance)
+        first: BenchError | None = None
+        for pre_d in pres:
+            stops = list(waypoints) + ([goal - pre_d * approach] if pre_d else []) + [goal]
+            for r in clear:
+                pts = [start]
+                out = self._step_out(start, r)
+                if out is not None:
+                    pts.append(out)
+                try:
+                    for j, q in enumerate(stops):
+                        if pre_d and j == len(stops) - 1:
+                            pts.append(q)  # the last straight approach, checked below
+                            continue
+                        pts.extend(plan_path(pts[-1], np.asarray(q, float), fps_, r, self.room,
+                                             what)[1:])
+                except BenchError as e:
+                    first = first or e
+                    continue
+                path = np.array(pts)
+                for corner in self.CORNERS:
+                    xy_s, _ = smooth_polyline(path, corner)
+                    bad = self._path_conflict(xy_s, what)
+                    if bad is None:
+                        return path, corner
+                    first = first or bad
+        assert first is not None
+        raise first
+
+    def walk_to(self, st: BodyState, goal: np.ndarray, k: int, gait: Gait, action: str,
+                approach: np.ndarray | None = None, heading_end: float | None = None,
+                waypoints: list[np.ndarray] | None = None, what: str | None = None
+                ) -> BodyState:
+        """Plan around the furniture to ``goal`` (arriving along ``approach`` if given), see
+        ``_plan_walk``; errors start with ``what`` (default: the script action)."""
+        what = what or f"script action {k} ({action})"
+        if not waypoints and np.linalg.norm(goal - st.xy) < 0.05:
+            return st  # already there
+        path, corner = self._plan_walk(st.xy, np.asarray(goal, float), list(waypoints or []),
+                                       approach, what)
+        xy_s, _ = smooth_polyline(path, corner)
         tang0 = np.arctan2(*(xy_s[min(20, len(xy_s) - 1)] - xy_s[0])[::-1])
-        if len(xy_s) > 1 and abs(wrap(tang0 - st.heading)) > 0.7:
+        # near furniture (after touching a top, leaving a seat) turn toward the path first
+        near = min([float(polygon_signed_distance(st.xy[None], fp)[0])
+                    for fp in self.footprints.values()] or [9.0]) < 0.6
+        if len(xy_s) > 1 and abs(wrap(tang0 - st.heading)) > (0.3 if near else 0.7):
             st = self.locomote(st, None, float(tang0), gait, "turn")
-        st = self.locomote(st, path[1:], None, gait, action)
+        for piece in _split_at_reversals(path):  # a turn on the spot where the path doubles back
+            d = piece[1] - piece[0]
+            h0 = float(np.arctan2(d[1], d[0]))
+            if abs(wrap(h0 - st.heading)) > 0.7:
+                st = self.locomote(st, None, h0, gait, "turn")
+            st = self.locomote(st, piece[1:], None, gait, action, corner)
         if heading_end is not None and abs(wrap(heading_end - st.heading)) > 0.05:
             st = self.locomote(st, None, heading_end, gait, "turn")
         return st
+
+
+def _split_at_reversals(path: np.ndarray, max_turn: float = 2.0) -> list[np.ndarray]:
+    """Pieces of a polyline (N, 2) split at vertices where the direction turns by more than
+    ``max_turn`` rad (the path doubles back: rounding such a corner would spin the heading)."""
+    pieces, start = [], 0
+    for i in range(1, len(path) - 1):
+        a, b = path[i] - path[i - 1], path[i + 1] - path[i]
+        if np.linalg.norm(a) < 1e-9 or np.linalg.norm(b) < 1e-9:
+            continue
+        ang = np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0))
+        if ang > max_turn:
+            pieces.append(path[start:i + 1])
+            start = i
+    pieces.append(path[start:])
+    return [p for p in pieces if len(p) >= 2]

@@ -115,13 +115,17 @@ def align(rest_dir: np.ndarray, rest_sec: np.ndarray, dir_: np.ndarray, sec: np.
 
 
 def two_bone(a: np.ndarray, target: np.ndarray, l1: float, l2: float, pole: np.ndarray,
-             soft: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+             soft: float = 1.0, fallback: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Middle-joint positions (F, 3) of a two-bone chain from ``a`` reaching ``target``.
 
-    The middle joint bends toward ``pole`` (unit-ish (F, 3)); an out-of-reach target is clamped
-    to 99.9 % of the full length. With ``soft`` < 1, distances beyond ``soft`` x the length
-    approach full extension exponentially ("soft IK": the elbow does not snap straight).
-    Returns (middle, reached end) positions.
+    The middle joint bends toward ``pole`` (unit-ish (F, 3)); where the pole is nearly parallel
+    to the chain (its part across the chain below 0.3), it is blended toward ``fallback``, so
+    the bend plane never turns over. An out-of-reach target is clamped to 99.9 % of the full
+    length. With ``soft`` < 1, distances beyond ``soft`` x the length approach full extension
+    exponentially ("soft IK": the elbow does not snap straight).
+    Returns (middle, reached end, bend-plane normal (F, 3): unit, chain direction x bend
+    direction; the same for both bones, so bone frames built on it cannot flip).
     """
     d = target - a
     dist = np.linalg.norm(d, axis=-1)
@@ -136,11 +140,17 @@ def two_bone(a: np.ndarray, target: np.ndarray, l1: float, l2: float, pole: np.n
     dh = d / np.maximum(dist, 1e-9)[:, None]
     cos_a = (l1 * l1 + dist_c * dist_c - l2 * l2) / (2 * l1 * dist_c)
     sin_a = np.sqrt(np.clip(1 - cos_a * cos_a, 0, 1))
+    pole = _unit(pole)
     p = pole - np.sum(pole * dh, axis=-1, keepdims=True) * dh
+    if fallback is not None:
+        f = fallback - np.sum(fallback * dh, axis=-1, keepdims=True) * dh
+        w = np.clip(np.linalg.norm(p, axis=-1, keepdims=True) / 0.3, 0.0, 1.0)
+        w = w * w * (3 - 2 * w)
+        p = w * _unit(p) + (1 - w) * _unit(f)
     p = _unit(p)
     mid = a + l1 * (cos_a[:, None] * dh + sin_a[:, None] * p)
     end = a + dist_c[:, None] * dh
-    return mid, end
+    return mid, end, _unit(np.cross(dh, p))
 
 
 @dataclass
@@ -164,6 +174,7 @@ class Poser:
 
     PELVIS_SHARE = 0.35  # fraction of the trunk lean taken at the hip joints (pelvis pitch)
     HAND_CONTACT_PITCH_DEG = 14.0  # fingers below the wrist for a hand resting on a surface
+    KNEE_YAW_MAX = np.deg2rad(50.0)  # knee bend direction at most this far from the heading
 
     def __init__(self, skeleton: Skeleton) -> None:
         self.sk = skeleton
@@ -222,17 +233,21 @@ class Poser:
         R_loc[:, r.head] = np.swapaxes(R_w[:, r.neck], -1, -2) @ yaw @ rot_x(0.1 * t.lean)
         pos, R_w = fk(sk, t.root_pos, R_loc)
 
-        # legs
+        # legs: the knee bends toward the foot's forward direction, softly kept within
+        # KNEE_YAW_MAX of the pelvis heading (a foot turned further, mid-turn, would bend the
+        # knee backwards relative to the hips), and toward up where the leg points forward
+        rest_sec = np.array([0.0, -1.0, 0.0])  # knees bend forward (-y) in the rest frame
+        up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (F, 3))
         for s in (0, 1):
             hip, knee, foot = r.hip[s], r.knee[s], r.foot[s]
-            fwd = np.stack([np.cos(t.foot_yaw[:, s]), np.sin(t.foot_yaw[:, s]),
-                            np.zeros(F)], axis=-1)
-            pole = fwd + np.array([0.0, 0.0, 0.05])
+            rel = (t.foot_yaw[:, s] - t.heading + np.pi) % (2 * np.pi) - np.pi
+            rel = self.KNEE_YAW_MAX * np.tanh(rel / self.KNEE_YAW_MAX)  # smooth saturation
+            kyaw = t.heading + rel
+            pole = np.stack([np.cos(kyaw), np.sin(kyaw), np.full(F, 0.05)], axis=-1)
             H = pos[:, hip]
-            K, A = two_bone(H, t.ankle[:, s], self.l_thigh, self.l_shin, pole)
-            rest_sec = np.array([0.0, -1.0, 0.0])  # knees bend forward (-y) in the rest frame
-            Rt = align(self.rest_thigh[s], rest_sec, K - H, pole)
-            Rs = align(self.rest_shin[s], rest_sec, A - K, pole)
+            K, A, n = two_bone(H, t.ankle[:, s], self.l_thigh, self.l_shin, pole, fallback=up)
+            Rt = align(self.rest_thigh[s], np.cross(self.rest_thigh[s], rest_sec), K - H, n)
+            Rs = align(self.rest_shin[s], np.cross(self.rest_shin[s], rest_sec), A - K, n)
             Rf = rot_z(t.foot_yaw[:, s] + np.pi / 2) @ rot_x(t.foot_pitch[:, s])
             R_parent = R_w[:, sk.parents[hip]]
             R_loc[:, hip] = np.swapaxes(R_parent, -1, -2) @ Rt
@@ -250,10 +265,12 @@ class Poser:
             w = t.hand_w[:, s, None]
             target = (1 - w) * free + w * t.hand_world[:, s]
             pole = np.einsum("fab,b->fa", trunk, np.array([0.5 * side, 1.0, -0.3]))
-            E, Hn = two_bone(S, target, self.l_upper, self.l_fore, pole, soft=0.93)
+            out = np.einsum("fab,b->fa", trunk, np.array([side, 0.0, 0.0]))  # arm held out
+            E, Hn, n = two_bone(S, target, self.l_upper, self.l_fore, pole, soft=0.93,
+                                fallback=out)
             rest_sec = np.array([0.0, 1.0, 0.0])  # elbows point back (+y) in the rest frame
-            Ru = align(self.rest_upper[s], rest_sec, E - S, pole)
-            Rf = align(self.rest_fore[s], rest_sec, Hn - E, pole)
+            Ru = align(self.rest_upper[s], np.cross(self.rest_upper[s], rest_sec), E - S, n)
+            Rf = align(self.rest_fore[s], np.cross(self.rest_fore[s], rest_sec), Hn - E, n)
             R_parent = R_w[:, sk.parents[sh]]
             R_loc[:, sh] = np.swapaxes(R_parent, -1, -2) @ Ru
             R_loc[:, el] = np.swapaxes(Ru, -1, -2) @ Rf

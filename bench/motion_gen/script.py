@@ -74,34 +74,115 @@ def scene_of(scene: Any) -> Any:
     return scene.local if hasattr(scene, "local") else scene
 
 
-def entrance(scene: Any) -> tuple[np.ndarray, float]:
-    """A start pose: 0.45 m inside the room from the middle of its first wall with the most
-    free space in front, facing into the room."""
-    room = np.asarray(scene.room, float)
-    fps_ = [o.footprint() for o in scene.objects.values()]
-    best = None
+WALL_INSET_M = 0.45  # start/exit pose this far inside the room from a wall
+WALL_STEP_M = 0.25  # spacing of the candidate points along the walls
+MIN_FREE_M = 0.6  # furniture at least this far from a start/exit pose
+
+
+def _wall_points(room: np.ndarray) -> list[tuple[np.ndarray, float, int, float]]:
+    """Candidate (point, inward heading, wall index, offset from the wall's middle) poses
+    WALL_INSET_M inside every wall of a CCW room, every WALL_STEP_M, away from the corners."""
+    out = []
     for k in range(len(room)):
         a, b = room[k], room[(k + 1) % len(room)]
         e = b - a
-        nrm = np.array([-e[1], e[0]]) / np.linalg.norm(e)  # inward for a CCW room
-        p = (a + b) / 2 + nrm * 0.45
-        free = min([polygon_signed_distance(p[None], f)[0] for f in fps_] or [9.0])
-        if best is None or free > best[0] + 0.3:
-            best = (free, p, float(np.arctan2(nrm[1], nrm[0])))
+        ln = float(np.linalg.norm(e))
+        nrm = np.array([-e[1], e[0]]) / ln  # inward for a CCW room
+        n = max(int(np.floor((ln - 2 * WALL_INSET_M) / WALL_STEP_M)), 0)
+        ts = np.linspace(WALL_INSET_M, ln - WALL_INSET_M, n + 1) if n else [ln / 2]
+        for t in ts:
+            p = a + e / ln * t + nrm * WALL_INSET_M
+            out.append((p, float(np.arctan2(nrm[1], nrm[0])), k, abs(t - ln / 2)))
+    return out
+
+
+def _free(scene: Any, p: np.ndarray) -> float:
+    """Distance (m) from ``p`` (2,) to the nearest furniture footprint (9 with none)."""
+    return min([float(polygon_signed_distance(p[None], o.footprint())[0])
+                for o in scene.objects.values()] or [9.0])
+
+
+def entrance(scene: Any) -> tuple[np.ndarray, float]:
+    """A start pose found from the room and its furniture: WALL_INSET_M inside a wall, facing
+    into the room, at the wall point with the most free floor around it (capped at 1.5 m);
+    among free points, a wall the room extends deepest from (a corridor's end, a room's short
+    wall), then the first such wall, nearest its middle."""
+    room = np.asarray(scene.room, float)
+    best = None
+    for p, h, k, off in _wall_points(room):
+        depth = float(((room - p) @ np.array([np.cos(h), np.sin(h)])).max())
+        key = (min(_free(scene, p), 1.5), round(depth, 1), -k, -off)
+        if best is None or key > best[0]:
+            best = (key, p, h)
     return best[1], best[2]
 
 
+def exit_point(scene: Any, start: np.ndarray, heading: float) -> np.ndarray:
+    """Where the default script walks out: the free wall point farthest ahead of the start
+    pose (``start`` facing ``heading``), nearest the start's line on ties, so the walk
+    crosses the room (a corridor end to end); ``start`` itself if no point is free."""
+    room = np.asarray(scene.room, float)
+    cand = [p for p, *_ in _wall_points(room) if _free(scene, p) >= MIN_FREE_M]
+    if not cand:
+        return np.asarray(start, float)
+    f = np.array([np.cos(heading), np.sin(heading)])
+    keys = [(round(float((p - start) @ f) / WALL_STEP_M), -abs(float((p - start) @ [-f[1], f[0]])))
+            for p in cand]
+    return cand[max(range(len(cand)), key=lambda i: keys[i])]
+
+
+def pass_point(scene: Any, name: str, room_margin: float = 0.5, clear: float = 0.6
+               ) -> np.ndarray | None:
+    """A point to walk past obstacle ``name``: ``clear`` m beside its footprint on the side
+    facing the room's centre (the first of its four sides, most central first, with
+    ``clear`` m to other furniture and ``room_margin`` m to the walls); None if no side is
+    free."""
+    obj = scene.objects[name]
+    box = obj.footprint_box()
+    c = box.mean(axis=0)
+    centre = np.asarray(scene.room, float).mean(axis=0)
+    cands = []
+    for k in range(4):
+        m = (box[k] + box[(k + 1) % 4]) / 2
+        out = m - c
+        out = out / max(float(np.linalg.norm(out)), 1e-9)
+        p = m + out * clear
+        cands.append((float(np.linalg.norm(p - centre)), p))
+    room = np.asarray(scene.room, float)
+    for _, p in sorted(cands, key=lambda t: t[0]):
+        others = [float(polygon_signed_distance(p[None], o.footprint())[0])
+                  for n, o in scene.objects.items() if n != name]
+        if (not others or min(others) >= clear) and polygon_signed_distance(p[None], room)[0] \
+                <= -room_margin:
+            return p
+    return None
+
+
 def default_script(scene: Any) -> Script:
-    """Walk in, sit on each seat and stand up, touch each table, walk back out."""
+    """Walk in at the entrance, visit every piece nearest first (sit on each seat and stand
+    up, touch each table/desk/counter top, walk past every other piece), walk out at the
+    free wall point farthest from the entrance."""
     scene = scene_of(scene)
-    acts: list[Action] = []
+    p, h = entrance(scene)
+    visits: list[tuple[np.ndarray, list[Action]]] = []
     for name, o in scene.objects.items():
         if getattr(o, "seat_center", None) is not None:
-            acts += [Action("sit", {"object": name, "hold": 2.0}), Action("stand")]
-    for name, o in scene.objects.items():
-        if getattr(o, "is_table", False):
-            acts.append(Action("touch", {"object": name, "hand": "right", "hold": 1.5}))
-    p, h = entrance(scene)
-    acts.append(Action("walk", {"to": [float(p[0]), float(p[1])]}))
+            visits.append((np.asarray(o.seat_center)[:2],
+                           [Action("sit", {"object": name, "hold": 2.0}), Action("stand")]))
+        elif getattr(o, "is_table", False):
+            visits.append((np.asarray(o.footprint()).mean(axis=0),
+                           [Action("touch", {"object": name, "hand": "right", "hold": 1.5})]))
+        else:
+            q = pass_point(scene, name)
+            if q is not None:
+                visits.append((q, [Action("walk", {"to": [float(q[0]), float(q[1])]})]))
+    acts: list[Action] = []
+    here = np.asarray(p, float)
+    while visits:  # nearest first
+        i = int(np.argmin([np.linalg.norm(v[0] - here) for v in visits]))
+        q, a = visits.pop(i)
+        acts += a
+        here = q
+    out = exit_point(scene, p, h)
+    acts.append(Action("walk", {"to": [float(out[0]), float(out[1])]}))
     return Script(tuple(acts), (float(p[0]), float(p[1])), h)
-
