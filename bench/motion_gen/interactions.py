@@ -61,6 +61,13 @@ class Interactions(Locomotion):
         return out
 
     NO_CONTACT = 0.03  # m, key joints not meant to touch keep this from the object
+    def _seat_extent(self, obj: Any, seat: np.ndarray, d: np.ndarray) -> float:
+        """How far (m) the seat surface reaches from its centre along the unit xy ``d``."""
+        q = np.linspace(0.0, 0.6, 121)
+        P = np.column_stack([seat[0] + q * d[0], seat[1] + q * d[1], np.full_like(q, seat[2] - 0.005)])
+        inside = np.flatnonzero(obj.signed_distance(P) <= 0.0)
+        return float(q[inside[-1]]) if len(inside) else 0.0
+
     SIT_OFFSET = (0.0, 0.05, 0.1, 0.15, -0.05)  # m, pelvis ahead of the seat centre
     SIT_FEET = (0.05, 0.15, 0.25, 0.35)  # m, feet in front of the seat's front
     SIT_LIFT = (0.0, 0.08, 0.16, 0.24, 0.32)  # m, feet off the floor (a high seat)
@@ -86,10 +93,12 @@ class Interactions(Locomotion):
                 z_arm = self.surface_z(obj, arm_xy, obj.top_z)
                 if seat[2] + 0.1 < z_arm < seat[2] + 0.35:  # an armrest
                     t[s] = (*arm_xy, z_arm + c.hand_clearance)
-                else:
-                    q = seat[:2] + lat * sign * 0.2 + fwd * (0.08 + o)
+                else:  # on the seat beside the thigh, 2 cm in from its side
+                    q = seat[:2] + lat * sign * min(0.2, side[s] - 0.02) + fwd * (0.08 + o)
                     t[s] = (*q, self.surface_z(obj, q, obj.top_z) + c.hand_clearance)
             return t
+
+        side = [self._seat_extent(obj, seat, lat * sign) for sign in (1.0, -1.0)]
 
         grid = [(0.0, stand_dist, 0.0, c.seated_heel_raise, c.seated_lean)]
         if getattr(self.scene, "xml", None) is None:
