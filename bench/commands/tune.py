@@ -10,6 +10,9 @@ Two modes:
   chosen config is then evaluated on the held-out cells (--validate-size/--validate-yaw/
   --validate-motion) next to the base config. Writes OUT/best.toml, trials.csv, summary.json,
   history.png (and pareto.csv/.png for several objectives; bench.reports.tune_report).
+  ``--workers K`` / ``--backend ray`` spread each trial's cells like a sweep's (one Ray instance
+  for the whole study); to run trials in parallel, start several ``tune`` processes (or
+  machines) on one ``--storage``.
 - ``--param beta --values 0.05,0.1,0.2,0.4 --objective OBJ.toml``: the 1-D mode, a sweep over the
   values (or a finished one with --results) and the value minimising the objective.
 """

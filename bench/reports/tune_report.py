@@ -106,6 +106,8 @@ def _broken_counts(records: list[TrialRecord]) -> dict[str, int]:
 
 
 def _fmt(v: float) -> str:
+    if math.isnan(v):
+        return "n/a"
     return f"{v:.5g}" if math.isfinite(v) else str(v)
 
 
@@ -175,6 +177,10 @@ def format_report(o: StudyOutcome) -> str:
             v = "n/a" if va is None else _fmt(va.values[i]) + ("" if va.feasible else
                                                               " (infeasible)")
             lines.append(f"{'  ' + n:>34} {t:>26} {v:>30}")
+        if not o.spec.objective.multi:  # what J is made of
+            for m, x in tr.metrics.items():
+                v = "n/a" if va is None else _fmt(va.metrics.get(m, math.nan))
+                lines.append(f"{'    ' + m[:30]:>34} {_fmt(x):>26} {v:>30}")
     lines.append(f"validation: {verdict(o)}")
     if o.dropped_overlap:
         lines.append(f"note: {o.dropped_overlap} held-out cell(s) were training cells and were "

@@ -95,6 +95,13 @@ class StudyObjective:
             out.append((math.inf if d == "minimize" else -math.inf) if math.isnan(v) else v)
         return tuple(out)
 
+    def metric_values(self, rows: list[dict[str, Any]]) -> dict[str, float]:
+        """Each metric the objective reads, aggregated over the ok rows (NaN if none): what a
+        weighted J is made of."""
+        ok = [r for r in rows if r.get("status", "ok") == "ok"]
+        names = [m for m, _ in self.weights] + [m for m, _ in self.metrics]
+        return {m: aggregate(ok, m, self.aggregate) for m in names}
+
     def constraints(self, rows: list[dict[str, Any]]) -> dict[str, float]:
         """Cells breaking each rule (and errored cells under ``status``); all 0 = feasible."""
         if not self.rules:

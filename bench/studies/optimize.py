@@ -117,6 +117,7 @@ class Evaluation:
     constraints: dict[str, float]
     ok_cells: int
     cells: int
+    metrics: dict[str, float] = field(default_factory=dict)  # each objective metric, aggregated
 
     @property
     def feasible(self) -> bool:
@@ -195,7 +196,8 @@ def evaluate(cells: list[Cell], objective: StudyObjective, cache_dir: str | Path
     rows = run_cells(cells, cache_dir, cell_fn, progress=False, **run)
     objective.check_metrics(rows)
     ev = Evaluation(objective.values(rows), objective.constraints(rows),
-                    sum(1 for r in rows if r.get("status") == STATUS_OK), len(rows))
+                    sum(1 for r in rows if r.get("status") == STATUS_OK), len(rows),
+                    objective.metric_values(rows))
     return ev, rows
 
 

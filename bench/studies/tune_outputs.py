@@ -9,7 +9,8 @@
 - ``summary.json``: ``best_params``, ``train_objective``, ``validation_objective`` (a number for
   one objective, {metric: value} for several; null without held-out cells), ``trials``,
   ``feasible_trials``, ``storage``, and the record around them (study, best trial, the base
-  config's objectives on the same cells, feasibility on both sides).
+  config's objectives on the same cells, feasibility on both sides, ``metrics``: each objective
+  metric aggregated for tuned and base on train and validation).
 - ``pareto.csv``: the Pareto front's trials (several objectives only).
 """
 
@@ -108,6 +109,13 @@ def objective_json(ev: Evaluation | None, names: tuple[str, ...], multi: bool) -
     return dict(zip(names, vals, strict=True)) if multi else vals[0]
 
 
+def _metrics_json(ev: Evaluation | None) -> dict[str, Any] | None:
+    if ev is None:
+        return None
+    return {k: v if math.isfinite(v) else (None if math.isnan(v) else str(v))
+            for k, v in ev.metrics.items()}
+
+
 def summary(records: list[TrialRecord], best: TrialRecord | None, best_params: dict[str, Any],
             train: Evaluation | None, validation: Evaluation | None,
             baseline_train: Evaluation | None, baseline_validation: Evaluation | None,
@@ -128,6 +136,9 @@ def summary(records: list[TrialRecord], best: TrialRecord | None, best_params: d
         "validation_feasible": None if validation is None else validation.feasible,
         "baseline_train_objective": objective_json(baseline_train, names, multi),
         "baseline_validation_objective": objective_json(baseline_validation, names, multi),
+        "metrics": {k: _metrics_json(ev) for k, ev in (
+            ("train", train), ("validation", validation), ("baseline_train", baseline_train),
+            ("baseline_validation", baseline_validation))},
         "trial_states": {s: sum(1 for r in records if r.state == s)
                          for s in sorted({r.state for r in records})},
         **extra,

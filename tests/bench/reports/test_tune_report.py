@@ -45,6 +45,8 @@ def test_two_objective_report(tmp_path: Path) -> None:
     train_h = summ["train_objective"]["heading_error_mean_deg"]
     assert summ["validation_objective"]["heading_error_mean_deg"] == pytest.approx(
         train_h + 0.2 - 0.05, rel=1e-9)
+    assert summ["metrics"]["validation"]["heading_error_mean_deg"] == pytest.approx(
+        summ["validation_objective"]["heading_error_mean_deg"], rel=1e-12)
     text = format_report(outcome)
     assert "validation (2/2 ok cells)" in text and "heading_error_mean_deg" in text
     for png in ("history.png", "pareto.png"):

@@ -127,6 +127,8 @@ def test_objective_values_and_constraints(tmp_path: Path) -> None:
             {"status": "invalid_variant"}, {"status": "error", "message": "x"}]
     assert obj.values(rows) == pytest.approx((3.0 + 10.0 * 0.02,))
     assert obj.constraints(rows) == {"jerk_mean": 1.0, "status": 1.0}
+    assert obj.metric_values(rows) == pytest.approx({"heading_error_mean_deg": 3.0,
+                                                     "penetration_furniture_max_m": 0.02})
     multi = load_study_objective(write_objective(tmp_path, multi=True))
     assert multi.directions == ("minimize", "minimize")
     assert multi.values(rows) == pytest.approx((3.0, 0.02))
