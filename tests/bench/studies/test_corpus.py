@@ -80,8 +80,12 @@ def test_one_row_per_clip_and_method_with_error_rows(corpus) -> None:
     # every row is in the csv and the markdown has one line per clip
     csv_lines = (out / "corpus.csv").read_text().strip().splitlines()
     assert len(csv_lines) == 1 + len(rows)
-    md = (out / "corpus.md").read_text().strip().splitlines()
+    text = (out / "corpus.md").read_text()
+    md, _, summary = text.partition("\n\nPer method over the clips")
+    md = md.strip().splitlines()
     assert len(md) == 2 + 5 and md[-1].startswith("| broken |") and "**error**" in md[-1]
+    # caption, blank, header, rule, the user, one line per method
+    assert len(summary.strip().splitlines()) == 5 + len({r["method"] for r in rows})
 
 
 def test_anomalies_name_the_75_20_foot_flip(corpus) -> None:
