@@ -10,15 +10,30 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from adapter.errors import ConfigError
 from adapter.mapping.space import METHODS as MAPPING_METHODS
 
 FALLOFFS = ("cosine", "linear", "smoothstep", "inverse")
+#: frame rates (Hz) the adapter accepts: frame time within [1e-4, 1] s
+FPS_RANGE = (1.0, 10_000.0)
+#: smallest teleport distance (m): below it ordinary walking (~1.5 cm/frame at 120 fps, a few
+#: cm at 30 fps) and mocap noise would be held as teleports
+TELEPORT_MIN_M = 0.1
+
+MSG_TYPE = "config: {name} must be {kind}, got {value!r}"
+MSG_UNKNOWN = "{path}: unknown adapter key(s) {keys} (valid: the AdapterConfig field names)"
+MSG_TOML = "{path}: not valid TOML ({reason})"
+MSG_READ = "{path}: cannot read adapter config ({reason})"
+MSG_NOT_UTF8 = "{path}: line {line}: not UTF-8 text; expected an adapter config TOML"
+MSG_AT_LINE = "{path}: line {line}: {message}"
 REFINE_MODES = ("excess", "absolute")
 
 
@@ -132,6 +147,7 @@ class AdapterConfig:
     history_size: int = 1000
 
     def __post_init__(self) -> None:
+        self._check_types()
         if self.method not in MAPPING_METHODS:
             raise ConfigError(f"config: method must be one of {MAPPING_METHODS}, "
                               f"got {self.method!r}")
@@ -140,13 +156,21 @@ class AdapterConfig:
         if self.refine_mode not in REFINE_MODES:
             raise ConfigError(f"config: refine_mode must be one of {REFINE_MODES}, "
                               f"got {self.refine_mode!r}")
-        positive = ("delta_root", "delta_end_effector", "blend_ref_fps", "fps",
-                    "teleport_distance")
+        positive = ("beta", "delta_root", "delta_end_effector")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"config: {name} must be a finite number > 0, got {v!r}")
-        nonneg = ("beta", "lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
+        for name in ("fps", "blend_ref_fps"):
+            v = getattr(self, name)
+            if not FPS_RANGE[0] <= v <= FPS_RANGE[1]:
+                raise ConfigError(f"config: {name} must be in [{FPS_RANGE[0]:g}, "
+                                  f"{FPS_RANGE[1]:g}] Hz (frame time 1e-4 to 1 s), got {v!r}")
+        if not (math.isfinite(self.teleport_distance)
+                and self.teleport_distance >= TELEPORT_MIN_M):
+            raise ConfigError(f"config: teleport_distance must be a finite number >= "
+                              f"{TELEPORT_MIN_M:g} m, got {self.teleport_distance!r}")
+        nonneg = ("lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
                   "lambda_clearance", "solver_tol")
@@ -185,6 +209,33 @@ class AdapterConfig:
             clean[str(k)] = (a, b)
         object.__setattr__(self, "delta_overrides", clean)
 
+    def _check_types(self) -> None:
+        """Each field's value of its declared kind: a bool is not a number, a number or a
+        string is not a bool (TOML ``beta = true`` or ``refine = "false"`` are mistakes)."""
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+            if kind == "bool":
+                ok, want = isinstance(v, bool | np_bool()), "true or false"
+            elif kind == "float":
+                ok, want = isinstance(v, int | float) and not isinstance(v, bool), "a number"
+            elif kind == "int":
+                ok, want = isinstance(v, int) and not isinstance(v, bool), "a whole number"
+            elif kind == "str":
+                ok, want = isinstance(v, str), "a string"
+            elif kind.startswith("dict"):
+                ok, want = isinstance(v, dict), "a table {object = [delta_root, delta_ee]}"
+            elif kind.startswith("tuple"):
+                ok = isinstance(v, list | tuple) and all(
+                    isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+                want = "a list of numbers"
+            else:  # pragma: no cover - a new field kind: add its check
+                continue
+            if not ok:
+                raise ConfigError(MSG_TYPE.format(name=f.name, kind=want, value=v))
+            if kind == "bool":
+                object.__setattr__(self, f.name, bool(v))
+
     def blend_weight(self, dt: float) -> float:
         """Weight of the previous frame for a frame step ``dt`` (s): blend_prev ** (fps_ref dt)."""
         if not self.blend:
@@ -207,21 +258,64 @@ class AdapterConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> AdapterConfig:
-        """Defaults overridden by the flat keys of a TOML file (an [adapter] table also works)."""
+        """Defaults overridden by the flat keys of a TOML file (or of its one ``[adapter]``
+        table). Every problem is one ConfigError line naming the file (and the key's line):
+        unreadable, not UTF-8, not TOML, unknown keys (also beside ``[adapter]``), a value of
+        the wrong type or out of range."""
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as e:
-            raise ConfigError(f"{path}: cannot read adapter config: {e}") from None
+            if path.is_dir():
+                raise IsADirectoryError(21, "is a folder, expected a TOML file")
+            raw = path.read_bytes()
+        except OSError as e:
+            raise ConfigError(MSG_READ.format(path=path, reason=e.strerror or e)) from None
+        try:
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise ConfigError(MSG_NOT_UTF8.format(path=path, line=raw.count(b"\n", 0, e.start)
+                                                  + 1)) from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(MSG_TOML.format(path=path, reason=e)) from None
         if "adapter" in data and isinstance(data["adapter"], dict):
+            beside = sorted(k for k in data if k != "adapter")
+            if beside:
+                raise ConfigError(MSG_UNKNOWN.format(path=path, keys=", ".join(beside)))
             data = data["adapter"]
         names = {f.name for f in dataclasses.fields(cls)}
         bad = sorted(set(data) - names)
         if bad:
-            raise ConfigError(f"{path}: unknown adapter key(s) {', '.join(bad)}")
+            raise ConfigError(MSG_UNKNOWN.format(path=path, keys=", ".join(bad)))
+        if isinstance(data.get("limb_radii"), list):
+            data["limb_radii"] = tuple(data["limb_radii"])
         try:
             return cls().replace(**data)
-        except ConfigError as e:
-            raise ConfigError(f"{path}: {e}") from None
-        except TypeError as e:
-            raise ConfigError(f"{path}: {e}") from None
+        except (ConfigError, TypeError, ValueError) as e:
+            msg = str(e)
+            key = next((k for k in data if f" {k} " in f" {msg} " or f"{k}[" in msg
+                        or f" {k}:" in msg), None)
+            line = _key_line(text, key) if key else None
+            if line:
+                raise ConfigError(MSG_AT_LINE.format(path=path, line=line, message=msg)
+                                  ) from None
+            raise ConfigError(f"{path}: {msg}") from None
+
+
+def _key_line(text: str, key: str) -> int | None:
+    """1-based line of ``key = ...`` in a TOML text (the first), or None."""
+
+    pat = re.compile(rf"^\s*{re.escape(key)}\s*=")
+    for i, ln in enumerate(text.splitlines(), start=1):
+        if pat.match(ln):
+            return i
+    return None
+
+
+def np_bool() -> type:
+    """numpy's bool type (a sweep's parameter values may come from numpy), or bool."""
+    try:
+
+        return np.bool_
+    except ImportError:  # pragma: no cover
+        return bool

@@ -1,8 +1,13 @@
 """``avatar-bench``: one sub-command per module.
 
 Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
-``run(args) -> int`` (the exit code). Errors of the project's exception trees are printed as one
-line on stderr with exit code 2, never as a traceback.
+``run(args) -> int`` (the exit code). :func:`main` is the one top-level handler: every error,
+of the project's exception trees or not, reaches the user as one line on stderr
+(``avatar-bench COMMAND: error: ...``), never as a traceback; ``--debug`` (or
+``AVATAR_BENCH_DEBUG=1``) shows the traceback too. Usage errors are one line as well.
+
+Exit codes: 0 ok; 1 a check failed (gate, check-pair, a sweep with error cells); 2 bad input or
+usage (and any unexpected error, reported as one line); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -11,6 +16,8 @@ import argparse
 import importlib
 import os
 import sys
+import threading
+import traceback
 from importlib import metadata
 
 import mujoco
@@ -60,16 +67,45 @@ def _known_errors() -> tuple[type[BaseException], ...]:
     return (AdapterError, SceneError, BenchError)
 
 
+EXIT_OK = 0
+EXIT_CHECK_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+MSG_ERROR = "{prog}: error: {message}"
+MSG_UNEXPECTED = "{prog}: error: {kind}: {message} (unexpected; --debug shows the traceback)"
+MSG_INTERRUPTED = "{prog}: interrupted"
+EPILOG = ("exit codes: 0 ok, 1 a check failed (gate, check-pair, sweep error cells), 2 bad input "
+          "or usage; --debug shows the traceback of an error")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with usage errors as one line (``PROG: error: MESSAGE (see PROG --help)``)."""
+
+    def error(self, message: str):  # noqa: ANN201 - NoReturn
+        self.exit(EXIT_BAD_INPUT, MSG_ERROR.format(
+            prog=self.prog, message=f"{message} (see {self.prog} --help)") + "\n")
+
+
+def one_line(text: object) -> str:
+    """``text`` with its whitespace runs (newlines included) as single spaces."""
+    return " ".join(str(text).split())
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="avatar-bench",
         description="Online avatar motion adaptation (Choi et al.) with a MuJoCo test-bench.",
+        epilog=EPILOG,
     )
     parser.add_argument("--version", action="version", version=version_string())
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an error (also AVATAR_BENCH_DEBUG=1)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for name, modname in COMMANDS.items():
         mod = importlib.import_module(modname)
-        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP, epilog=EPILOG)
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help="show the traceback of an error")
         mod.add_arguments(p)
         if name in LONG_COMMANDS:
             p.add_argument("-q", "--quiet", action="store_true",
@@ -78,29 +114,72 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _announce_compilation(args: argparse.Namespace) -> None:
-    """Say once, before the first compile, why the first run of a long command is slow."""
+#: the compilation notice waits this long (s): a run that fails on bad input before then
+#: prints its one error line and nothing else
+NOTICE_DELAY_S = 3.0
+
+
+def _announce_compilation(args: argparse.Namespace) -> threading.Timer | None:
+    """Say once, before the first compile, why the first run of a long command is slow: a
+    timer that prints the notice unless the run is over (cancelled) within NOTICE_DELAY_S."""
     if args.command in LONG_COMMANDS and not getattr(args, "quiet", False):
         todo = kernels_to_compile()
         if todo:
-            print(f"compiling kernels (first run only, about 30 s; {len(todo)} numba kernels, "
-                  "cached for later runs)", file=sys.stderr, flush=True)
+            msg = (f"compiling kernels (first run only, about 30 s; {len(todo)} numba kernels, "
+                   "cached for later runs)")
+            timer = threading.Timer(NOTICE_DELAY_S, lambda: print(msg, file=sys.stderr,
+                                                                  flush=True))
+            timer.daemon = True
+            timer.start()
+            return timer
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
-        parser.print_help()
-        return 0
-    if getattr(args, "quiet", False):
-        os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it at every bar, here and in workers
-    _announce_compilation(args)
+    """Run one command; returns its exit code. No exception escapes (see the module doc)."""
+    debug = os.environ.get("AVATAR_BENCH_DEBUG", "") not in ("", "0")
+    prog = "avatar-bench"
+    notice = None
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        debug = debug or bool(getattr(args, "debug", False))
+        if not getattr(args, "_run", None):
+            parser.print_help()
+            return EXIT_OK
+        prog = f"avatar-bench {args.command}"
+        if getattr(args, "quiet", False):
+            os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it at every bar, here and in workers
+        notice = _announce_compilation(args)
         return int(args._run(args) or 0)
-    except _known_errors() as e:
-        print(f"avatar-bench {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    except SystemExit as e:  # argparse (--help, usage errors) and explicit exits
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_BAD_INPUT)
     except KeyboardInterrupt:
-        print(f"avatar-bench {args.command}: interrupted", file=sys.stderr)
-        return 130
+        print(MSG_INTERRUPTED.format(prog=prog), file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # output piped into `head`: not an error of the run
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the exit-time flush
+        except OSError:
+            pass
+        return EXIT_OK
+    except Exception as e:  # noqa: BLE001 - the one top-level handler
+        if debug:
+            traceback.print_exc()
+        if isinstance(e, _known_errors()):
+            msg = MSG_ERROR.format(prog=prog, message=one_line(e))
+        elif isinstance(e, OSError) and e.filename is not None:
+            msg = MSG_ERROR.format(prog=prog, message=one_line(
+                f"{e.filename}: {e.strerror or e}"))
+        else:
+            msg = MSG_UNEXPECTED.format(prog=prog, kind=type(e).__name__,
+                                        message=one_line(e) or "no message")
+        print(msg, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:
+        if notice is not None:
+            notice.cancel()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -19,6 +19,7 @@ from adapter.mapping.space import SpaceMapping
 from adapter.motion.resample import resample
 from adapter.motion.roles import KEY_JOINTS, roles_for
 from adapter.motion.skeleton import Motion
+from bench.clips.checks import check_duration, check_rate, check_roots, far_frames
 from bench.clips.load import ReadOptions
 from bench.clips.load import load_clip as read_clip
 from bench.clips.placement import check_placement, move_on_floor, place_in_room
@@ -27,10 +28,14 @@ from bench.clips.signals import glitches
 from bench.errors import BenchError
 from bench.evaluation.evaluate import evaluate
 from bench.evaluation.study_metrics import add_study_metrics
+from bench.io import check_input, check_text
 from bench.methods import run_method
 from bench.motion_gen.generator import default_clip as _default
 from bench.motion_gen.labels import read_labels
 from mjcf_scenes.loader import load_pair, pair_dir
+
+MSG_UNKNOWN_OVERRIDE = ("config: delta_overrides names {names}, not an object of pair {pair} "
+                        "(objects: {objects})")
 
 
 @dataclass
@@ -71,16 +76,20 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
     ``options`` (``--unit/--up/--height/--roles``) say how to read the file; None = detect.
     """
 
-    path = Path(path)
-    if not path.exists():
-        raise BenchError(f"{path}: no such motion file")
+    path = check_input(path, "motion file")
+    if path.suffix.lower() == ".amc":
+        check_text(path, "AMC motion file")
     if path.suffix.lower() == ".amc" and not asf:
         guess = path.parent / (path.stem.split("_")[0] + ".asf")
         if not guess.exists():
             raise BenchError(f"{path}: an AMC file needs --asf SKELETON.asf")
         asf = str(guess)
+    if asf:
+        check_text(asf, "ASF skeleton file")
     raw, info = read_clip(path, asf=asf, fps=amc_fps, keep_rest=keep_rest, allow_nan=True,
                           options=options or ReadOptions())
+    check_rate(raw, path)
+    check_roots(raw, path)
     motion, bad = hold_bad_frames(raw)
     stream = raw if bad.any() else None
     notes: dict[str, Any] = {"format": info.fmt, "units": info.units,
@@ -102,6 +111,7 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
 
         motion, stream = resample(motion, fps), None  # resampled frames are all held-filled
         notes["resampled_fps"] = fps
+    check_duration(motion, path)
     labels = None
     lab_path = path.with_suffix(".labels.csv")
     if lab_path.exists():
@@ -123,16 +133,19 @@ def load_clip(path: str | os.PathLike, asf: str | None = None, fps: float | None
 
 
 def hold_bad_frames(motion: Motion) -> tuple[Motion, np.ndarray]:
-    """The clip with every non-finite frame replaced by the last finite one before it (leading
-    bad frames by the first finite one), and the mask (F,) of replaced frames: the user
-    reference the probe measures, matching what the adapter holds online."""
+    """The clip with every bad frame (a NaN/inf value, or a root beyond 1 km:
+    bench.clips.checks.FAR_ROOT_M) replaced by the last good one before it (leading bad frames
+    by the first good one), and the mask (F,) of replaced frames: the user reference the probe
+    measures, matching what the adapter holds online."""
+
     bad = ~(np.isfinite(motion.root_pos).all(axis=1)
-            & np.isfinite(motion.rotations).all(axis=(1, 2)))
+            & np.isfinite(motion.rotations).all(axis=(1, 2))) | far_frames(motion)
     if not bad.any():
         return motion, bad
     good = np.flatnonzero(~bad)
     if len(good) == 0:
-        raise BenchError(f"{motion.source}: every frame has NaN/inf values")
+        raise BenchError(f"{motion.source}: every frame has NaN/inf values or a root beyond "
+                         "1 km")
     src = np.maximum.accumulate(np.where(bad, -1, np.arange(len(bad))))
     src[src < 0] = good[0]
     held = Motion(motion.skeleton, motion.fps, motion.root_pos[src], motion.rotations[src],
@@ -241,6 +254,10 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     labels = clip.labels if labels is None else labels
     roles = roles or roles_for(motion.skeleton)
     config = (config or AdapterConfig()).replace(fps=float(motion.fps))
+    unknown = sorted(set(config.delta_overrides) - set(pair.object_names))
+    if unknown:
+        raise BenchError(MSG_UNKNOWN_OVERRIDE.format(names=", ".join(unknown), pair=pair.name,
+                                                     objects=", ".join(pair.object_names)))
     run = run_method(method, pair, clip.adapter_input, roles, config)
     avatar, frames = run.avatar, run.frames
     timing = run.time_ms

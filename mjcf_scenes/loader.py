@@ -6,6 +6,7 @@ world poses are read from MjData after ``mj_kinematics``. MuJoCo is imported ins
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -83,18 +84,82 @@ def _site_index(path: Path, site: str, prefix: str) -> tuple[str, int]:
     return (parts[1] if want == 3 else "room"), int(parts[-1])
 
 
+MSG_NOT_UTF8 = "{path}: line {line}: not UTF-8 text; expected an MJCF scene file"
+MSG_NOT_FINITE = "{path}: {kind} '{name}': {field} is not finite ({value}); expected metres"
+MSG_NOT_NUMBER = ("{path}: line {line}: <{element}> {attr}=\"{value}\": NaN/inf is not a "
+                  "coordinate; expected finite numbers")
+_NAN_ATTR = re.compile(r"\s(\w+)\s*=\s*\"([^\"]*\b(?:nan|inf|infinity)\b[^\"]*)\"",
+                       re.IGNORECASE)
+_ELEMENT = re.compile(r"<(\w+)")
+
+
+_STRING_ATTRS = {"name", "class", "childclass", "file", "mesh", "material", "texture", "type",
+                 "data", "model", "joint", "body", "site", "geom", "target", "content_type",
+                 "hfield", "prefix", "meshdir", "texturedir", "assetdir", "angle", "coordinate"}
+
+
+def _check_numbers(path: Path, text: str) -> None:
+    """No NaN/inf in an attribute (MuJoCo compiles them, prints a warning and every distance
+    becomes NaN): one SceneError naming the line, element and attribute."""
+    for m in _NAN_ATTR.finditer(text):
+        if m.group(1).lower() in _STRING_ATTRS:
+            continue
+        line = text.count("\n", 0, m.start(1)) + 1
+        elements = _ELEMENT.findall(text, 0, m.start(1))
+        raise SceneError(MSG_NOT_NUMBER.format(path=path, line=line,
+                                               element=elements[-1] if elements else "?",
+                                               attr=m.group(1), value=m.group(2)))
+
+
+def _read_utf8(path: Path) -> str:
+    """The file's text; a non-UTF-8 byte is one SceneError naming the line."""
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise SceneError(f"{path}: cannot read ({e.strerror or e})") from None
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise SceneError(MSG_NOT_UTF8.format(path=path, line=raw.count(b"\n", 0, e.start) + 1)
+                         ) from None
+
+
+def _check_finite(path: Path, model, data) -> None:
+    """Every body and geom placed at finite coordinates with finite sizes (a NaN in the XML
+    compiles, then poisons every distance)."""
+
+    checks = (("geom", mujoco.mjtObj.mjOBJ_GEOM, model.ngeom,
+               (("pos", data.geom_xpos), ("size", model.geom_size), ("quat", model.geom_quat))),
+              ("body", mujoco.mjtObj.mjOBJ_BODY, model.nbody,
+               (("pos", data.xpos), ("quat", model.body_quat))),
+              ("site", mujoco.mjtObj.mjOBJ_SITE, model.nsite, (("pos", data.site_xpos),)))
+    for kind, obj, n, fields in checks:
+        for fname, arr in fields:
+            bad = np.flatnonzero(~np.isfinite(np.asarray(arr)[:n]).all(axis=1))
+            if len(bad):
+                i = int(bad[0])
+                name = mujoco.mj_id2name(model, obj, i) or f"#{i}"
+                raise SceneError(MSG_NOT_FINITE.format(path=path, kind=kind, name=name,
+                                                       field=fname,
+                                                       value=np.asarray(arr)[i].tolist()))
+
+
 def load_scene(xml: str | Path) -> Scene:
     """Compile an MJCF room and return its Scene (objects, room, floor, control points)."""
     path = Path(xml)
+    if path.is_dir():
+        raise SceneError(f"{path}: is a folder, expected an MJCF scene file")
     if not path.is_file():
         raise SceneError(f"{path}: scene file not found")
-    text = path.read_text()
+    text = _read_utf8(path)
+    _check_numbers(path, text)
     try:
         model = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as e:
         raise SceneError(f"{path}: MuJoCo rejects the XML: {_one_line(e)}") from None
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
+    _check_finite(path, model, data)
 
     def name_of(obj: int, i: int) -> str:
         return mujoco.mj_id2name(model, obj, i) or ""

@@ -26,7 +26,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("metrics",),
     ("mjcf_scenes",),
     ("adapter",),
-    ("bench.errors", "bench.io", "bench.toml_table"),
+    ("bench.errors", "bench.io", "bench.locks", "bench.flags", "bench.toml_table"),
     ("bench.clips", "bench.probe"),
     ("bench.motion_gen", "bench.spaces", "bench.evaluation"),
     ("bench.pipeline", "bench.methods"),

@@ -9,8 +9,10 @@ import warnings
 import metrics as M
 from adapter.config import AdapterConfig
 from adapter.motion.roles import roles_for
+from bench import flags
 from bench.clips.load import ReadOptions, add_read_arguments
 from bench.evaluation.tables import format_table
+from bench.io import OutputDir
 from bench.methods import fault_exit_code, method_help, parse_method
 from bench.pipeline import adapt_clip, load_pair_arg, placement_line, prepare_clip
 from bench.reports.run_outputs import write_outputs
@@ -22,23 +24,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--motion", required=True, help="user motion: .bvh, or .amc with --asf")
     p.add_argument("--pair", required=True, help="scene pair folder (local.xml, remote.xml) or a "
                    "shipped pair name (office, lounge, corridor)")
-    p.add_argument("--method", default="tps", metavar="METHOD",
-                   help=f"{method_help()} (default: tps, the paper's adapter)")
+    p.add_argument("--method", default=None, metavar="METHOD",
+                   help=f"{method_help()} (default: the --config file's method, else tps, the "
+                   "paper's adapter)")
     p.add_argument("--config", help="AdapterConfig TOML file (defaults: the paper's)")
     p.add_argument("--asf", help="ASF skeleton for an AMC motion")
-    p.add_argument("--fps", type=float, help="resample the motion to this rate first")
+    p.add_argument("--fps", type=flags.fps, help="resample the motion to this rate first "
+                   f"(Hz, {flags.FPS_MIN:g} to {flags.FPS_MAX:g})")
     p.add_argument("--place", default="auto", choices=["auto", "always", "none"],
                    help="move a real clip rigidly into the local room if it does not fit as "
                    "captured (default: auto)")
     p.add_argument("--no-physics", action="store_true",
                    help="skip the root-residual physics check (mj_inverse), ~0.4 ms/frame")
-    p.add_argument("--out", default="out/adapt", help="output folder (default: out/adapt)")
+    p.add_argument("--out", default="out/adapt", help="output folder (default: out/adapt); a "
+                   "non-empty folder that is not an earlier adapt output is refused")
     add_read_arguments(p)
+    flags.add_force(p, "avatar.bvh, metrics.json, frames.csv and paths.png")
 
 
 def run(args: argparse.Namespace) -> int:
-    method = parse_method(args.method).name
     config = AdapterConfig.from_toml(args.config) if args.config else AdapterConfig()
+    method = parse_method(args.method or config.method).name  # the config's unless given
+    od = OutputDir.claim(args.out, "adapt", args.force)  # refuse before the work, not after
     pair = load_pair_arg(args.pair)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -53,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     roles = roles_for(clip.motion.skeleton)
     result = adapt_clip(pair, clip, method=method, config=config, roles=roles,
                         physics=not args.no_physics)
-    out = write_outputs(result, clip, pair, roles, args.out)
+    out = write_outputs(result, clip, pair, roles, od)
     m = result.metrics
     print(f"{clip.name} in {pair.name} ({method}): {m['frames']} frames, "
           f"adapter {M.fmt(m['adapter_ms_median'])} ms median / {M.fmt(m['adapter_ms_p99'])} "

@@ -12,9 +12,14 @@ import argparse
 
 from adapter.mapping.diagnostics import JacobianReport, PairDiagnostics, RoundtripError
 from adapter.mapping.space import METHODS, SpaceMapping
+from bench import flags
 from mjcf_scenes.loader import load_pair
 
 HELP = "check a scene pair's environment mapping: fold-overs (det J), conditioning, round trip"
+#: finest sampling grid (m): 0.01 m already takes 1.1 GB and 100 s on the corridor pair,
+#: 0.0005 m would take gigabytes more than a machine has
+GRID_MIN_M, GRID_MAX_M = 0.02, 1.0
+MARGIN_MAX_M = 1.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,12 +27,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pair folder (local.xml + remote.xml) or a shipped pair name")
     parser.add_argument("--method", choices=METHODS, default="tps",
                         help="mapping method (default: tps, the paper's)")
-    parser.add_argument("--grid", type=float, default=0.05,
-                        help="sample spacing in metres (default: 0.05)")
-    parser.add_argument("--margin", type=float, default=0.3,
-                        help="object neighbourhood: aabb grown by this many metres (default: 0.3)")
-    parser.add_argument("--max-cond", type=float, default=1e12,
-                        help="largest acceptable condition number (default: 1e12)")
+    parser.add_argument("--grid", type=flags.number(GRID_MIN_M, GRID_MAX_M), default=0.05,
+                        help=f"sample spacing in metres ({GRID_MIN_M:g} to {GRID_MAX_M:g}; "
+                        "default: 0.05)")
+    parser.add_argument("--margin", type=flags.number(0.0, MARGIN_MAX_M), default=0.3,
+                        help="object neighbourhood: aabb grown by this many metres (0 to "
+                        f"{MARGIN_MAX_M:g}; default: 0.3)")
+    parser.add_argument("--max-cond", type=flags.number(1.0, allow_inf=True), default=1e12,
+                        help="largest acceptable condition number (>= 1, inf = no limit; "
+                        "default: 1e12)")
     parser.add_argument("--inverse", action="store_true",
                         help="check the remote -> local mapping instead")
 

@@ -11,6 +11,8 @@ import argparse
 import os
 import time
 
+from bench import flags
+from bench.io import check_input_dir
 from bench.methods import DEFAULT_METHODS, method_help, parse_method_list
 from bench.studies.compare import format_method_summary, method_summary
 from bench.studies.corpus import STATUS_OK, run_corpus
@@ -31,18 +33,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fit", default="auto", choices=["auto", "always", "never"],
                    help="fitted scene under the clip's contacts: auto = for clips with a seat or "
                    "raised-foot contact (default), always, never")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=flags.workers, default=None,
                    help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--out", required=True, help="output folder (a rerun resumes)")
+    p.add_argument("--out", required=True, help="output folder (a rerun resumes; a non-empty "
+                   "folder that is not an earlier corpus is refused; locked while running)")
+    flags.add_force(p, "corpus.csv/json/md, clips/ and pairs/")
 
 
 def run(args: argparse.Namespace) -> int:
 
+    check_input_dir(args.data, "folder of clips")
     methods = parse_method_list(args.method or args.methods)
     t0 = time.perf_counter()
     rows = run_corpus(args.data, args.pair, args.out, methods=methods, fit=args.fit,
-                      workers=args.workers, progress=not args.no_progress)
+                      workers=args.workers, progress=not args.no_progress, force=args.force)
     dt = time.perf_counter() - t0
     clips = {r["clip"] for r in rows}
     bad = sorted({r["clip"] for r in rows if r["status"] != STATUS_OK})

@@ -20,8 +20,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from adapter.motion.roles import roles_for
+from bench import flags
 from bench.errors import BenchError
 from bench.evaluation.tables import compare_summaries, format_markdown, format_table
+from bench.io import OutputDir
 from bench.methods import DEFAULT_METHODS, fault_exit_code, method_help, parse_method_list
 from bench.pipeline import adapt_clip, default_clip
 from bench.reports.run_outputs import write_outputs
@@ -30,7 +32,8 @@ HELP = "run the embedded default (generated office clip) with tps, affine and na
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
+    p.add_argument("--out", default="demo_out", help="output folder (default: demo_out); a "
+                   "non-empty folder that is not an earlier demo output is refused")
     p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
                    help="comma-separated methods (default: the paper's adapter with the tps, "
                    "affine and naive mappings)")
@@ -41,6 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--check-against", metavar="SUMMARY_JSON",
                    help="another demo's summary.json: exit 1 unless the figures agree "
                    "(lengths within 1 mm, the rest as printed)")
+    flags.add_force(p, "summary.json and METHOD/(avatar.bvh, metrics.json, frames.csv, paths.png)")
 
 
 def _read_summary(path: str) -> dict:
@@ -60,17 +64,18 @@ def _read_summary(path: str) -> dict:
 def run(args: argparse.Namespace) -> int:
     methods = parse_method_list(args.method or args.methods)
     other = _read_summary(args.check_against) if args.check_against else None
+    od = OutputDir.claim(args.out, "demo", args.force)
     t0 = time.perf_counter()
     clip, pair = default_clip()
     roles = roles_for(clip.motion.skeleton)
     print(f"user motion: {clip.name}, {len(clip.motion)} frames at {clip.motion.fps:g} fps "
           f"({clip.motion.duration:.1f} s), skeleton with {clip.motion.skeleton.n_joints} joints")
     print(f"scene pair: {pair.name}: objects {', '.join(pair.object_names)}")
-    out = Path(args.out)
+    out = od.root
     results = {}
     for method in tqdm(methods, desc="adapting", unit="method"):
         res = adapt_clip(pair, clip, method=method, roles=roles, physics=True)
-        write_outputs(res, clip, pair, roles, out / method)
+        write_outputs(res, clip, pair, roles, od, prefix=f"{method}/")
         results[method] = res.metrics
     print(format_table(results))
     faults = [line for m in results.values() for line in m["method_faults"]]
@@ -78,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"avatar-bench demo: {line}", file=sys.stderr)
     if args.markdown:
         print(format_markdown(results))
-    (out / "summary.json").write_text(json.dumps(results, indent=2, default=float))
+    od.write_json("summary.json", results, indent=2)
     print(f"wrote {out}/<method>/(avatar.bvh, metrics.json, frames.csv, paths.png) and "
           f"{out}/summary.json in {time.perf_counter() - t0:.1f} s")
     code = fault_exit_code(faults)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from bench import flags
 from bench.clips.load import ReadOptions, add_read_arguments
 from bench.errors import BenchError
 from bench.spaces.fit_scene import FitConfig, fit_clip
@@ -16,21 +17,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--motion", required=True, help="user clip (.bvh; a CMU T-pose frame 0 is "
                    "dropped)")
     p.add_argument("--out", required=True, help="DIR/local.xml to write (remote.xml, user.bvh "
-                   "and user.labels.csv go beside it)")
-    p.add_argument("--clearance", type=float, default=0.35,
+                   "and user.labels.csv go beside it); a non-empty DIR that is not an earlier "
+                   "fit-scene output is refused")
+    p.add_argument("--clearance", type=flags.number(0.0, 5.0, lo_open=True), default=0.35,
                    help="walking obstacles: distance from the pelvis path (m, default 0.35)")
     add_read_arguments(p)
+    flags.add_force(p, "local.xml, remote.xml, user.bvh and user.labels.csv")
 
 
 def run(args: argparse.Namespace) -> int:
 
-    if not args.clearance > 0:
-        raise BenchError(f"--clearance must be > 0 m, got {args.clearance}")
     out = Path(args.out)
     if out.suffix != ".xml":
         raise BenchError(f"--out {out}: expected DIR/local.xml")
     res = fit_clip(args.motion, out, FitConfig(clearance=args.clearance),
-                   options=ReadOptions.from_args(args))
+                   options=ReadOptions.from_args(args), force=args.force)
     print(f"{args.motion}: {len(res.motion)} frames, floor shift {res.floor_shift:+.3f} m")
     for note in res.notes:
         print(f"  note: {note}")

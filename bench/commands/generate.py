@@ -7,6 +7,9 @@ import sys
 from pathlib import Path
 
 from adapter.motion.bvh import write_bvh
+from bench import flags
+from bench.errors import BenchError
+from bench.io import output_atomic, output_file
 from bench.motion_gen.generator import generate
 from bench.motion_gen.skeletons import skeleton_by_name
 from mjcf_scenes.loader import load_scene, pair_dir, shipped_pairs
@@ -20,14 +23,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--script", help="action script TOML (default: walk in at a free entrance, "
                    "sit on each seat, touch each table/desk/counter, walk past the other "
                    "furniture, walk out across the room)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=flags.integer(0, 2**63 - 1), default=0,
+                   help="random seed (default 0)")
     p.add_argument("--skeleton", default="cmu", choices=["cmu", "mixamo"],
                    help="built-in skeleton (default cmu)")
-    p.add_argument("--fps", type=float, default=120.0, help="frame rate (default 120)")
-    p.add_argument("--out", required=True, help="output CLIP.bvh (labels go to CLIP.labels.csv)")
+    p.add_argument("--fps", type=flags.number(10.0, 1000.0), default=120.0,
+                   help="frame rate (Hz, 10 to 1000; default 120)")
+    p.add_argument("--out", required=True, help="output CLIP.bvh (labels go to CLIP.labels.csv); "
+                   "files avatar-bench did not write are not replaced without --force")
     p.add_argument("--skip-unreachable", action="store_true",
                    help="leave out a scripted action that cannot be done (one line on stderr "
                         "names it, the object and the reason) instead of stopping")
+    flags.add_force(p, "CLIP.bvh and CLIP.labels.csv")
 
 
 def labels_path(bvh: str | Path) -> Path:
@@ -46,6 +53,11 @@ def load_scene_arg(arg: str):  # noqa: ANN201 - returns mjcf_scenes.Scene
 
 def run(args: argparse.Namespace) -> int:
 
+    out = Path(args.out)
+    if out.suffix.lower() != ".bvh":
+        raise BenchError(f"--out {out}: expected CLIP.bvh")
+    output_file(out, "generate", args.force, inputs=(args.scene, args.script))
+    output_file(labels_path(out), "generate", args.force)
     scene = load_scene_arg(args.scene)
     skipped: list[str] = []
     motion, labels = generate(scene, args.script, skeleton_by_name(args.skeleton), args.fps,
@@ -53,10 +65,10 @@ def run(args: argparse.Namespace) -> int:
                               skipped=skipped)
     for msg in skipped:
         print(f"skipped: {msg}", file=sys.stderr)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_bvh(motion, out)
-    labels.write_csv(labels_path(out))
+    with output_atomic(out, "generate") as tmp:
+        write_bvh(motion, tmp)
+    with output_atomic(labels_path(out), "generate") as tmp:
+        labels.write_csv(tmp)
     n_contact = sum(any(row) for row in labels.contacts)
     print(f"wrote {out} ({motion.n_frames} frames, {motion.duration:.1f} s at {motion.fps:g} fps, "
           f"{motion.skeleton.n_joints} joints) and {labels_path(out)} "

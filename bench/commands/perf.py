@@ -26,7 +26,9 @@ import numpy as np
 from adapter.kinematics import fk_into, quats_to_mats
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import fk
+from bench import flags
 from bench.evaluation.evaluate import evaluate
+from bench.io import data_dir, output_file, write_output
 from bench.perf.adapter_latency import format_perf, run_perf
 from bench.perf.mapping_timing import bench_mapping, per_call_us
 from bench.perf.objects_scaling import objects_ratio
@@ -41,22 +43,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--walk", help="walking clip for the locomotion benchmark (default: CMU 07_01 "
                    "from $AVATAR_ADAPT_DATA or ../shared/mocap/cmu, skipped if absent)")
     p.add_argument("--pair", default="office", help="scene pair (default: office)")
-    p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--json", help="also write the figures to this JSON file (a file "
+                   "avatar-bench did not write is not replaced without --force)")
     p.add_argument("--stream-frames", type=int, default=200_000,
                    help="frames streamed through one adapter for stream_rss_growth_mb "
                         "(default: 200000; 0 skips it)")
     p.add_argument("--objects", type=int, default=500,
                    help="objects for objects_<N>_ratio: the office clip with its 2 objects and "
                         "with 2 + far clutter boxes (default: 500; 0 skips it)")
+    flags.add_force(p, "the --json file")
 
 
 def _walk_clip(arg: str | None):
 
     if arg:
         return load_clip(arg)
-    d = Path(os.environ.get("AVATAR_ADAPT_DATA",
-                            Path(__file__).resolve().parents[3] / "shared" / "mocap" / "cmu"))
-    f = d / "07_01.bvh"
+
+    f = data_dir() / "07_01.bvh"
     return load_clip(f) if f.exists() else None
 
 
@@ -125,6 +128,8 @@ def bench_metrics(clip, pair) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.json:
+        output_file(args.json, "perf", args.force)  # refuse before the minutes of timing
 
     out: dict[str, Any] = {"machine": machine()}
     print(f"machine: {out['machine']}")
@@ -201,6 +206,6 @@ def run(args: argparse.Namespace) -> int:
         out["stream"] = st
         out["stream_rss_growth_mb"] = st["stream_rss_growth_mb"]
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2))
+        write_output(args.json, json.dumps(out, indent=2) + "\n", "perf")
         print(f"\nwrote {args.json}")
     return 0

@@ -8,9 +8,11 @@ from pathlib import Path
 
 from adapter.motion.bvh import read_bvh
 from adapter.motion.roles import roles_for
+from bench import flags
 from bench.clips.load import ReadOptions, add_read_arguments
 from bench.errors import BenchError
-from bench.methods import method_help, parse_method
+from bench.io import check_input, output_file
+from bench.methods import method_help
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
 from bench.probe.render import ViewConfig, render_frames_png, render_video, select_gl
 
@@ -31,15 +33,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="move a real clip rigidly into the local room if it does not fit as "
                    "captured, as `adapt` does (default: auto)")
     p.add_argument("--show-cp", action="store_true", help="draw the control points (cp.* sites)")
-    p.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
-    p.add_argument("--width", type=int, default=640, help="width of each half (default 640)")
-    p.add_argument("--height", type=int, default=480, help="height (default 480)")
+    p.add_argument("--fps", type=flags.number(1.0, flags.VIDEO_FPS_MAX), default=30.0,
+                   help=f"video frame rate (1 to {flags.VIDEO_FPS_MAX:g}, default 30)")
+    p.add_argument("--width", type=flags.integer(flags.PIXELS_MIN, flags.PIXELS_MAX), default=640,
+                   help="width of each half (pixels, default 640)")
+    p.add_argument("--height", type=flags.integer(flags.PIXELS_MIN, flags.PIXELS_MAX),
+                   default=480, help="height (pixels, default 480)")
     p.add_argument("--camera", default="room", choices=["room", "track"],
                    help="room overview (default) or a camera following the root")
-    p.add_argument("--sheet", type=int, metavar="N", default=0,
-                   help="also write OUT with .png: a contact sheet of N frames")
-    p.add_argument("--out", default="out/render.mp4", help="output .mp4 (or .png for a sheet)")
+    p.add_argument("--sheet", type=flags.integer(0, 64), metavar="N", default=0,
+                   help="also write OUT with .png: a contact sheet of N frames (at most 64)")
+    p.add_argument("--out", default="out/render.mp4", help="output .mp4 (or .png for a sheet); "
+                   "a file avatar-bench did not write is not replaced without --force")
     add_read_arguments(p, height_flag="--body-height")
+    flags.add_force(p, "the --out file (and its .png sheet)")
 
 
 def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
@@ -47,7 +54,7 @@ def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
 
     user = clip.motion
     if args.avatar:
-        av = read_bvh(args.avatar)
+        av = read_bvh(check_input(args.avatar, "avatar motion file"))
         if len(av) == len(user) + 1:  # written with its rest frame
             av = av.drop_first()
         if av.skeleton.n_joints != user.skeleton.n_joints:
@@ -67,9 +74,13 @@ def _avatar_motion(args: argparse.Namespace, clip, pair, roles):
 def run(args: argparse.Namespace) -> int:
 
 
-    if args.fps <= 0 or args.width < 16 or args.height < 16:
-        raise BenchError("render: --fps must be > 0 and --width/--height at least 16 pixels")
-    parse_method(args.method)  # an unknown name fails before any work
+    out = Path(args.out)
+    if out.suffix.lower() not in (".mp4", ".png"):
+        raise BenchError(f"--out {out}: expected a .mp4 video or a .png contact sheet")
+    inputs = (args.motion, args.avatar, args.asf)
+    output_file(out, "render", args.force, inputs=inputs)
+    if args.sheet and out.suffix.lower() != ".png":
+        output_file(out.with_suffix(".png"), "render", args.force, inputs=inputs)
     select_gl()  # fail early, with the install hint, before any adaptation work
     if args.motion == "default":
         clip, pair = default_clip()
@@ -85,7 +96,6 @@ def run(args: argparse.Namespace) -> int:
     avatar, source = _avatar_motion(args, clip, pair, roles)
     view = ViewConfig(width=args.width, height=args.height, camera=args.camera,
                       show_cp=args.show_cp)
-    out = Path(args.out)
     if out.suffix.lower() == ".png":
         idx = render_frames_png(clip.motion, avatar, pair, roles, out, args.sheet or 6, view)
         print(f"wrote {out}: frames {idx} (avatar: {source})")

@@ -6,6 +6,7 @@ A script is a start pose (xy m, heading rad; None = the room's entrance) and a l
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from bench.errors import BenchError
+from bench.io import read_text
 from mjcf_scenes.geometry import polygon_signed_distance
 
 ACTIONS = ("walk", "run", "turn", "sit", "stand", "touch", "lean", "foot_on_seat", "idle")
@@ -38,11 +40,30 @@ class Script:
     start_heading: float | None = None
 
 
+def _finite_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def parse_script(data: dict[str, Any] | list[dict[str, Any]], where: str = "script") -> Script:
     """Script from TOML-like data: ``{"start": {"pos": [x, y], "heading_deg": h},
     "action": [{"type": "walk", "to": [x, y]}, ...]}`` or just the list of action tables."""
     if isinstance(data, list):
         data = {"action": data}
+    extra = sorted(set(data) - {"start", "action"})
+    if extra:
+        raise BenchError(f"{where}: unknown key(s) {', '.join(extra)} (expected [start] and "
+                         "[[action]] tables)")
+    st = data.get("start", {})
+    if not isinstance(st, dict) or set(st) - {"pos", "heading_deg"}:
+        raise BenchError(f"{where}: [start] takes pos = [x, y] and heading_deg = number only")
+    pos, head = st.get("pos"), st.get("heading_deg")
+    if pos is not None and not (isinstance(pos, list) and len(pos) == 2
+                                and all(_finite_number(v) for v in pos)):
+        raise BenchError(f"{where}: start.pos must be [x, y] in metres, got {pos!r}")
+    if head is not None and not _finite_number(head):
+        raise BenchError(f"{where}: start.heading_deg must be a finite number, got {head!r}")
+    if not isinstance(data.get("action", []), list):
+        raise BenchError(f"{where}: action must be a list of [[action]] tables")
     acts = []
     for k, t in enumerate(data.get("action", [])):
         if not isinstance(t, dict) or t.get("type") not in ACTIONS:
@@ -52,9 +73,6 @@ def parse_script(data: dict[str, Any] | list[dict[str, Any]], where: str = "scri
         acts.append(Action(t["type"], {a: b for a, b in t.items() if a != "type"}))
     if not acts:
         raise BenchError(f"{where}: no [[action]] tables")
-    st = data.get("start", {})
-    pos = st.get("pos")
-    head = st.get("heading_deg")
     return Script(tuple(acts), None if pos is None else (float(pos[0]), float(pos[1])),
                   None if head is None else np.deg2rad(float(head)))
 
@@ -63,9 +81,9 @@ def load_script(path: str | Path) -> Script:
     """Read a TOML script (see ``parse_script``); BenchError naming the file on bad TOML."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as e:
-        raise BenchError(f"{path}: cannot read script: {e}") from None
+        data = tomllib.loads(read_text(path, "script TOML file"))
+    except tomllib.TOMLDecodeError as e:
+        raise BenchError(f"{path}: not valid TOML ({e})") from None
     return parse_script(data, str(path))
 
 

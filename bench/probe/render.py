@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
+from bench.io import output_atomic
 from bench.probe.avatar_model import AvatarModel, build_avatar_model
 
 if TYPE_CHECKING:
@@ -217,18 +218,14 @@ def render_video(user: Motion, avatar: Motion, pair: Any, roles: Roles, out: str
 
     sbs = SideBySide(user, avatar, pair, roles, view)
     idx = sample_frames(sbs.n, user.fps, fps)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
     try:
-        with imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=1,
-                                pixelformat="yuv420p", quality=7) as w:
+        with output_atomic(out, "render") as tmp, imageio.get_writer(
+                tmp, fps=fps, codec="libx264", macro_block_size=1, pixelformat="yuv420p",
+                quality=7) as w:
             for i in tqdm(idx, desc="render", unit="frame", disable=not progress):
                 w.append_data(sbs.frame(int(i)))
-        os.replace(tmp, out)
     finally:
         sbs.close()
-        tmp.unlink(missing_ok=True)
     return len(idx)
 
 
@@ -256,7 +253,6 @@ def render_frames_png(user: Motion, avatar: Motion, pair: Any, roles: Roles, out
     for k, p in enumerate(pics):
         r, c = divmod(k, columns)
         sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = p
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.imwrite(out, sheet)
+    with output_atomic(out, "render") as tmp:
+        imageio.imwrite(tmp, sheet)
     return idx

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from adapter.motion.skeleton import Motion
+from bench.io import atomic_path
 from bench.motion_gen.pose import rig_for
 
 
@@ -71,7 +72,8 @@ def contact_sheet(motion: Motion, scene: Any, path: str | Path, labels: Any = No
         top.set_xlabel("x (m)", fontsize=6)
         top.set_ylabel("y (m)", fontsize=6)
     fig.tight_layout(h_pad=2.0)
-    fig.savefig(path, dpi=80)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     plt.close(fig)
     return Path(path)
 
@@ -108,6 +110,7 @@ def top_view(motion: Motion, scene: Any, path: str | Path) -> Path:
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=8)
     ax.set_title(f"{motion.source}: top view")
-    fig.savefig(path, dpi=90)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90)
     plt.close(fig)
     return Path(path)

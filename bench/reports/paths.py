@@ -24,6 +24,7 @@ import numpy as np
 
 from adapter.motion.roles import KEY_JOINTS
 from bench.clips.signals import runs
+from bench.io import atomic_path
 
 PEN_EVENT_M = 0.01  # m: furniture depth that makes a penetration event (the metrics' DEEP_M)
 STRAIGHT_M = 0.10  # m: the user's path counts as straight within this of its chord (gait sway)
@@ -124,7 +125,7 @@ def _draw_room(ax, scene, title: str) -> None:
 
 def plot_paths(pair, user_pos: np.ndarray, avatar_pos: np.ndarray, roles, path: str | Path,
                title: str = "", per_frame: dict[str, np.ndarray] | None = None,
-               fps: float = 120.0) -> dict[str, Any]:
+               fps: float = 120.0, json_path: str | Path | None = None) -> dict[str, Any]:
     """Write the two-panel PNG at ``path`` (user in the local room, avatar in the remote room,
     one scale) and its ``.json`` (``paths.json``) beside it; return what the JSON holds: ``local_m_per_px``,
     ``remote_m_per_px`` (measured on the drawn axes), ``events`` (:func:`path_events`).
@@ -201,8 +202,10 @@ def plot_paths(pair, user_pos: np.ndarray, avatar_pos: np.ndarray, roles, path: 
         x_lo, x_hi = ax.get_xlim()
         scales.append((x_hi - x_lo) / bb.width)
     path = Path(path)
-    fig.savefig(path, dpi=DPI)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI)
     plt.close(fig)
     info = {"local_m_per_px": scales[0], "remote_m_per_px": scales[1], "events": events}
-    path.with_suffix(".json").write_text(json.dumps(info, indent=1))
+    with atomic_path(json_path or path.with_suffix(".json")) as tmp:  # json_path: a staged temp
+        tmp.write_text(json.dumps(info, indent=1))
     return info

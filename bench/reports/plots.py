@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.io import atomic_path
 from bench.studies.score import ACCEPTABLE, add_scores
 
 # metric -> (label with unit, scale applied before plotting, higher is better)
@@ -129,8 +130,8 @@ def heatmap(rows: list[dict[str, Any]], metric: str, path: str | Path) -> Path:
     fig.colorbar(im, ax=axes[0].tolist(), label=label, shrink=0.9)
     fig.suptitle(f"{label} over remote-space variants (grey x = invalid variant)", fontsize=11)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -181,8 +182,8 @@ def curve(rows: list[dict[str, Any]], x: str, metrics: Sequence[str], path: str 
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
 

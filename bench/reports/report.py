@@ -13,6 +13,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from bench.io import OutputDir
 from bench.reports.plots import METRIC_INFO, plot_all
 from bench.studies.score import COMPONENTS, acceptable_region, add_scores, format_region
 from metrics.defined import NA
@@ -61,12 +62,15 @@ def _stat(vals: list[float], how: str) -> float:
     return v[len(v) // 2] if how == "median" else v[-1]
 
 
-def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = "") -> Path:
-    """Write OUT/index.html and OUT/plots/*.png; returns the HTML path."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = "",
+                 force: bool = False) -> Path:
+    """Write OUT/index.html and OUT/plots/*.png; returns the HTML path. OUT is claimed for
+    ``report`` (bench.io.OutputDir: a non-empty folder that is not an earlier report is refused
+    unless ``force``); every file is written atomically, nothing else is touched."""
+    od = OutputDir.claim(out_dir, "report", force)
+    out = od.root
     rows = add_scores(rows)
-    pngs = plot_all(rows, out / "plots")
+    pngs = plot_all(rows, od.subdir("plots"))
     counts = Counter(r.get("status", "ok") for r in rows)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>avatar-adapt sweep report"
              f"</title><style>{CSS}</style></head><body>",
@@ -116,8 +120,4 @@ def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = 
     parts.append(_table(cols, [[(Path(str(r[c])).name if c == "clip" and c in r else r.get(c))
                                 for c in cols] for r in rows[:MAX_CELL_ROWS]]))
     parts.append("</body></html>")
-    path = out / "index.html"
-    tmp = out / f".index.{os.getpid()}.tmp"
-    tmp.write_text("\n".join(parts))
-    os.replace(tmp, path)
-    return path
+    return od.write_text("index.html", "\n".join(parts))

@@ -5,53 +5,42 @@ from __future__ import annotations
 import csv
 import json
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from adapter.motion.bvh import write_bvh
+from bench.io import OutputDir, json_default
 from bench.pipeline import AdaptResult, LoadedClip, lined_up
 from bench.reports.paths import plot_paths
 
 
-def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str | os.PathLike,
-                  extra: dict | None = None) -> Path:
-    """Write avatar.bvh, metrics.json, frames.csv, paths.png and paths.json to ``out`` atomically
-    (a temporary folder beside it, moved into place), so a failed run leaves no partial files."""
-
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        avatar, lineup = lined_up(result.avatar, clip)  # replaces the input frame for frame
-        write_bvh(avatar, tmp / "avatar.bvh", layout=lineup.pop("layout"))
-        metrics = dict(result.metrics)
-        metrics["avatar_bvh"] = lineup
-        if extra:
-            metrics.update(extra)
-        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
-        _write_frames_csv(result.per_frame, len(result.avatar), result.avatar.fps,
-                          tmp / "frames.csv")
-        plot_paths(pair, clip.motion.positions(), result.avatar.positions(), roles,
-                   tmp / "paths.png", title=f"{clip.name}: {pair.name}, {result.metrics['method']}",
-                   per_frame=result.per_frame, fps=result.avatar.fps)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str | os.PathLike |
+                  OutputDir, extra: dict | None = None, prefix: str = "", force: bool = False
+                  ) -> Path:
+    """Write avatar.bvh, metrics.json, frames.csv, paths.png and paths.json into ``out`` (a
+    folder path, claimed for ``adapt``, or a claimed :class:`bench.io.OutputDir`; ``prefix`` a
+    sub-folder such as ``tps/``). The files are staged as temporary files and renamed together
+    at the end, so a failed run changes none of them; nothing else in the folder is touched."""
+    od = out if isinstance(out, OutputDir) else OutputDir.claim(out, "adapt", force)
+    metrics = dict(result.metrics)
+    if extra:
+        metrics.update(extra)
+    avatar, lineup = lined_up(result.avatar, clip)  # replaces the input frame for frame
+    metrics["avatar_bvh"] = lineup
+    layout = lineup.pop("layout")
+    with od.stage():
+        with od.atomic(prefix + "avatar.bvh") as tmp:
+            write_bvh(avatar, tmp, layout=layout)
+        od.write_text(prefix + "metrics.json", json.dumps(metrics, indent=2,
+                                                          default=json_default))
+        with od.atomic(prefix + "frames.csv") as tmp:
+            _write_frames_csv(result.per_frame, len(result.avatar), result.avatar.fps, tmp)
+        with od.atomic(prefix + "paths.png") as tmp, od.atomic(prefix + "paths.json") as tmpj:
+            plot_paths(pair, clip.motion.positions(), result.avatar.positions(), roles, tmp,
+                       title=f"{clip.name}: {pair.name}, {result.metrics['method']}",
+                       per_frame=result.per_frame, fps=result.avatar.fps, json_path=tmpj)
+    return od.root / prefix if prefix else od.root
 
 
 def _write_frames_csv(per_frame: dict[str, np.ndarray], n: int, fps: float, path: Path) -> None:

@@ -25,13 +25,16 @@ sorted by clip name then method order.
 
 from __future__ import annotations
 
+import atexit
 import csv
 import dataclasses
+import functools
 import hashlib
 import json
 import math
 import multiprocessing as mp
 import os
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -40,12 +43,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from tqdm import tqdm
 
 from adapter.motion.roles import roles_for
 from bench.errors import BenchError
 from bench.evaluation.tables import KEY_METRICS
+from bench.io import OutputDir, remove_stale_temps, write_json
+from bench.locks import folder_lock
 from bench.methods import DEFAULT_METHODS, parse_method_list
 from bench.pipeline import LoadedClip, adapt_clip, load_clip, load_pair_arg, place_clip
 from bench.spaces.fit_scene import fit_scene, write_pair
@@ -156,8 +160,16 @@ def _fitted(job: ClipJob, clip) -> tuple[Any, Any, list[str]] | None:
     """(pair, clip, notes) of the clip's fitted scene, or None when ``fit`` does not ask for one.
 
     The pair folder is OUT/pairs/<clip>/ (local.xml, remote.xml, user.bvh, user.labels.csv)."""
-    out = Path(job.out) if job.out else Path(tempfile.mkdtemp(prefix="corpus_pairs_"))
+    out = Path(job.out) if job.out else Path(_scratch())
     return fitted_pair(clip, out / "pairs" / job.name, job.fit)
+
+
+@functools.lru_cache(maxsize=1)
+def _scratch() -> str:
+    """A temporary folder for fitted pairs of jobs without an output folder, removed at exit."""
+    d = tempfile.mkdtemp(prefix=f"avatar-corpus-{os.getpid()}-")
+    atexit.register(shutil.rmtree, d, True)
+    return d
 
 
 def fitted_pair(clip: LoadedClip, folder: str | os.PathLike, fit: str = "auto"
@@ -264,21 +276,7 @@ def clips_dir(out: str | os.PathLike) -> Path:
 
 
 def _write_json_atomic(path: Path, data: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1, sort_keys=True, default=_json_default)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+    write_json(path, data, indent=1, sort_keys=True)
 
 
 def stored_rows(out: str | os.PathLike, job: ClipJob) -> list[dict[str, Any]] | None:
@@ -316,10 +314,14 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
                methods: Sequence[str] = DEFAULT_METHODS, fit: str = "auto",
                workers: int | None = None,
                progress: bool = True, clips: Sequence[str | os.PathLike] | None = None,
-               clip_fn: Callable[[ClipJob], list[dict[str, Any]]] = run_clip
-               ) -> list[dict[str, Any]]:
+               clip_fn: Callable[[ClipJob], list[dict[str, Any]]] = run_clip,
+               force: bool = False) -> list[dict[str, Any]]:
     """Run every clip of ``data`` (or the given ``clips``) not yet stored in ``out``; write the
-    tables; return all rows in table order. ``workers`` defaults to all cores; 1 = in process."""
+    tables; return all rows in table order. ``workers`` defaults to all cores; 1 = in process.
+
+    ``out`` is claimed for ``corpus`` (bench.io.OutputDir: a non-empty folder that is not an
+    earlier corpus is refused unless ``force``) and locked while the run lasts (a second corpus
+    into it refuses, naming this one's PID)."""
     methods = parse_method_list(methods)  # MethodError (one line) for a name that is no method
     if fit not in FIT_MODES:
         raise CorpusError(f"--fit {fit}: expected one of {', '.join(FIT_MODES)}")
@@ -327,11 +329,19 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
     names = [p.stem for p in paths]
     if len(set(names)) != len(names):
         raise CorpusError(f"{data}: two clips share a name (e.g. a .bvh and an .amc)")
-    out = Path(out)
     pair_arg = resolve_pair(pair)
+    od = OutputDir.claim(out, "corpus", force)
+    with folder_lock(od.root, "corpus"):
+        od.subdir("clips")
+        return _run_corpus(paths, pair_arg, od, methods, fit, workers, progress, clip_fn)
+
+
+def _run_corpus(paths: list[Path], pair_arg: str, od: OutputDir, methods: tuple[str, ...],
+                fit: str, workers: int | None, progress: bool,
+                clip_fn: Callable[[ClipJob], list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    out = od.root
     jobs = [ClipJob(str(p.resolve()), pair_arg, methods, fit, str(out.resolve())) for p in paths]
-    for stale in clips_dir(out).glob(".*.tmp"):  # half-written files of a killed run
-        stale.unlink(missing_ok=True)
+    remove_stale_temps(clips_dir(out))  # half-written files of a killed run (its PID is gone)
     results: dict[str, list[dict[str, Any]]] = {}
     todo = []
     for j in jobs:
@@ -373,7 +383,7 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
             bar.close()
     rows = [r for j in jobs for r in sorted(results[j.name],
                                             key=lambda r: methods.index(r["method"]))]
-    write_tables(rows, out, methods)
+    write_tables(rows, od, methods)
     return rows
 
 
@@ -390,28 +400,23 @@ def columns(rows: Sequence[dict[str, Any]]) -> list[str]:
     return front + sorted(c for c in seen if c not in front)
 
 
-def write_tables(rows: Sequence[dict[str, Any]], out: str | os.PathLike,
+def write_tables(rows: Sequence[dict[str, Any]], out: str | os.PathLike | OutputDir,
                  methods: Sequence[str] = DEFAULT_METHODS) -> tuple[Path, Path, Path]:
     """OUT/corpus.csv, OUT/corpus.json and OUT/corpus.md (the per-clip table, then the per-method
-    summary of bench.studies.compare) from ``rows`` (atomic writes)."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    summary of bench.studies.compare) from ``rows`` (atomic writes, bench.io)."""
+    od = out if isinstance(out, OutputDir) else OutputDir.claim(out, "corpus")
     cols = columns(rows)
-    fd, tmp = tempfile.mkstemp(prefix=".corpus.csv.", suffix=".tmp", dir=out)
-    with os.fdopen(fd, "w", newline="") as f:
+    with od.atomic("corpus.csv") as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(cols)
         for r in rows:
             w.writerow([_csv_cell(r.get(c)) for c in cols])
-    os.replace(tmp, out / "corpus.csv")
-    _write_json_atomic(out / "corpus.json", {"columns": cols, "rows": list(rows)})
+    od.write_json("corpus.json", {"columns": cols, "rows": list(rows)}, indent=1,
+                  sort_keys=True)
     md = (format_markdown(rows, methods) + "\n\nPer method over the clips (bench.studies.compare):"
           "\n\n" + format_method_summary(method_summary(rows, methods)))
-    fd, tmp = tempfile.mkstemp(prefix=".corpus.md.", suffix=".tmp", dir=out)
-    with os.fdopen(fd, "w") as f:
-        f.write(md + "\n")
-    os.replace(tmp, out / "corpus.md")
-    return out / "corpus.csv", out / "corpus.json", out / "corpus.md"
+    od.write_text("corpus.md", md + "\n")
+    return od.root / "corpus.csv", od.root / "corpus.json", od.root / "corpus.md"
 
 
 def _csv_cell(v: Any) -> Any:

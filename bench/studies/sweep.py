@@ -4,8 +4,15 @@ Each cell builds the remote variant of the pair's local scene (bench.spaces.vari
 ``bench.pipeline.adapt_clip`` in memory and stores one metrics row. Crash safety: every finished
 cell is written to ``OUT/cells/<cell_id>.json`` through a temp file and ``os.replace``, so a cell
 file is either complete or absent; ``OUT/results.parquet`` (and ``results.csv``) are rebuilt from
-the cell files at the end of every run. A rerun with the same ``OUT`` skips the finished cells, so
-an interrupted sweep resumes and no cell is ever stored twice (the cell id names the file).
+the cell files of the sweep's own cells at the end of every run. A rerun with the same ``OUT``
+skips the finished cells, so an interrupted sweep resumes and no cell is ever stored twice (the
+cell id names the file). The cell id hashes the inputs that decide the result: the axes, the
+motion file's content (a clip changed at the same path gets new cells) and the project version.
+
+One sweep per ``OUT`` at a time: :func:`run_sweep` holds an advisory lock on it (a second sweep
+refuses at once, naming the holder's PID). Workers die with the sweep (``PR_SET_PDEATHSIG``, and
+a watchdog on their parent's PID); the scratch folder of the variants is removed at exit, also
+after an error (a SIGKILLed sweep's one is removed by the next sweep).
 
 Row columns: the axes (``clip``, ``pair``, ``size``, ``yaw_deg``, ``object``, ``method``,
 ``param_<name>``, ``cp_count`` when swept), ``status`` (ok | invalid_variant | error) and
@@ -37,36 +44,56 @@ from typing import Any
 import mujoco
 import numpy
 import numpy as np
-import pyarrow as pa
-import pyarrow.csv as pcsv
-import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from adapter.config import AdapterConfig
 from bench import pipeline
-from bench.errors import BenchError
+from bench.io import remove_stale_temps
+from bench.locks import folder_lock
 from bench.pipeline import adapt_clip
 from bench.spaces.variants import VariantError, VariantSpec, write_pair
-from mjcf_scenes.loader import load_pair, pair_dir
+from bench.studies.sweep_folder import (  # noqa: F401 - the cell store is re-exported
+    AXES,
+    SweepError,
+    cells_dir,
+    die_with_parent,
+    drop_scratch,
+    finished_ids,
+    has_scratch,
+    read_cell,
+    read_cells,
+    read_results,
+    scratch_dir,
+    write_cell,
+    write_results,
+)
+from mjcf_scenes.loader import load_pair, load_scene, pair_dir
 
 STATUS_OK = "ok"
 STATUS_INVALID = "invalid_variant"
 STATUS_ERROR = "error"
-AXES = ("clip", "pair", "size", "yaw_deg", "object", "method")
 TIMING_COLUMNS = ("cell_seconds", "adapter_ms_median", "adapter_ms_p99")
 
 CellFn = Callable[["Cell"], dict[str, Any]]
+#: default of ``--max-cells``: a grid larger than this is refused before anything runs
+DEFAULT_MAX_CELLS = 10_000
+
+MSG_RANGE = "range {text!r}: expected START:STOP:STEP, a,b,c or a number"
+MSG_RANGE_STEP = "range {text!r}: STEP must be non-zero, from START to STOP"
+MSG_RANGE_FINITE = "range {text!r}: expected finite numbers"
+MSG_RANGE_TOO_MANY = ("range {text!r}: {n} values, more than --max-cells {limit} (a coarser "
+                      "STEP, or raise --max-cells)")
+MSG_TOO_MANY_CELLS = ("the grid has {n} cells, more than --max-cells {limit} (fewer values, or "
+                      "raise --max-cells)")
+MSG_PARAM = "--param {item!r}: expected NAME=V1,V2,..."
 
 
-class SweepError(BenchError):
-    """A sweep specification or result folder is unusable."""
-
-
-def parse_range(text: str) -> tuple[float, ...]:
+def parse_range(text: str, limit: int = DEFAULT_MAX_CELLS) -> tuple[float, ...]:
     """Values of ``START:STOP:STEP`` (STOP included when on the grid), ``a,b,c`` or one number.
 
     Float steps are counted, not accumulated: ``-0.5:0.8:0.1`` gives 14 values, each rounded to
-    12 decimals so that 0.1 * 3 prints as 0.3.
+    12 decimals so that 0.1 * 3 prints as 0.3. Non-finite values and more than ``limit`` values
+    (``0:1:1e-9``, a billion) are refused before any list is built.
     """
     s = text.strip()
     try:
@@ -74,14 +101,27 @@ def parse_range(text: str) -> tuple[float, ...]:
             parts = [float(p) for p in s.split(":")]
             if len(parts) != 3:
                 raise ValueError
+            if not all(math.isfinite(p) for p in parts):
+                raise SweepError(MSG_RANGE_FINITE.format(text=text))
             start, stop, step = parts
             if step == 0 or (stop - start) * step < 0:
-                raise SweepError(f"range {text!r}: STEP must be non-zero, from START to STOP")
-            n = math.floor((stop - start) / step + 1e-9) + 1
+                raise SweepError(MSG_RANGE_STEP.format(text=text))
+            span = (stop - start) / step
+            if not span < limit:
+                raise SweepError(MSG_RANGE_TOO_MANY.format(text=text, n=f"{span + 1:.3g}",
+                                                           limit=limit))
+            n = math.floor(span + 1e-9) + 1
             return tuple(round(start + i * step, 12) + 0.0 for i in range(n))
-        return tuple(float(p) for p in s.split(",") if p.strip())
+        values = tuple(float(p) for p in s.split(",") if p.strip())
     except ValueError as e:
-        raise SweepError(f"range {text!r}: expected START:STOP:STEP, a,b,c or a number") from e
+        raise SweepError(MSG_RANGE.format(text=text)) from e
+    if not values:
+        raise SweepError(MSG_RANGE.format(text=text))
+    if not all(math.isfinite(v) for v in values):
+        raise SweepError(MSG_RANGE_FINITE.format(text=text))
+    if len(values) > limit:
+        raise SweepError(MSG_RANGE_TOO_MANY.format(text=text, n=len(values), limit=limit))
+    return values
 
 
 def parse_params(items: Sequence[str] | None) -> tuple[tuple[str, tuple[Any, ...]], ...]:
@@ -90,7 +130,7 @@ def parse_params(items: Sequence[str] | None) -> tuple[tuple[str, tuple[Any, ...
     for item in items or ():
         name, eq, vals = item.partition("=")
         if not eq or not name.strip() or not vals.strip():
-            raise SweepError(f"--param {item!r}: expected NAME=V1,V2,...")
+            raise SweepError(MSG_PARAM.format(item=item))
         if ":" in vals:
             values: tuple[Any, ...] = parse_range(vals)
         else:
@@ -139,13 +179,17 @@ class Cell:
     params: tuple[tuple[str, Any], ...] = ()
     cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
     seat_raise_m: float = 0.0  # raise ``object``'s seat (bench.spaces.variants, non-affine)
+    clip_hash: str = ""  # content hash of the motion file (and its ASF, labels): clip_digest
 
     @property
     def cell_id(self) -> str:
-        """Stable 16-hex hash of the inputs (same inputs, same id, on every machine)."""
+        """Stable 16-hex hash of the inputs (same inputs, same id, on every machine): the axes,
+        the motion file's content hash and the project version (a new version recomputes)."""
         d: dict[str, Any] = {"pair": self.pair, "clip": self.clip, "size": float(self.size),
                              "yaw_deg": float(self.yaw_deg), "object": self.object,
-                             "method": self.method, "params": [list(p) for p in self.params]}
+                             "method": self.method, "params": [list(p) for p in self.params],
+                             "clip_hash": self.clip_hash,
+                             "version": versions()["version_package"]}
         if self.cp_count is not None:  # only when set, so older cell ids stay valid
             d["cp_count"] = int(self.cp_count)
         if self.seat_raise_m:
@@ -180,14 +224,25 @@ class SweepSpec:
     params: tuple[tuple[str, tuple[Any, ...]], ...] = field(default=())
     cp_counts: tuple[int | None, ...] = (None,)  # control points kept on ``object`` (Fig. 14)
     seat_raise_m: float = 0.0  # raise ``object``'s seat by this in every cell
+    clip_hashes: tuple[str, ...] = ()  # clip_digest of each clip (same order), "" = none
+
+    def n_cells(self) -> int:
+        """Number of cells, without building them."""
+        n = len(self.clips) * len(self.methods) * len(self.cp_counts) * len(self.sizes)
+        n *= len(self.yaws)
+        for _, v in self.params:
+            n *= len(v)
+        return n
 
     def cells(self) -> list[Cell]:
         """Every combination clip x method x params x cp count x size x yaw, as cells."""
 
         names = [k for k, _ in self.params]
         combos = list(itertools.product(*[v for _, v in self.params])) if self.params else [()]
+        hashes = dict(zip(self.clips, self.clip_hashes, strict=False))
         return [Cell(self.pair, clip, float(s), float(y), self.object, m,
-                     tuple(zip(names, combo, strict=True)), n, self.seat_raise_m)
+                     tuple(zip(names, combo, strict=True)), n, self.seat_raise_m,
+                     hashes.get(clip, ""))
                 for clip in self.clips for m in self.methods for combo in combos
                 for n in self.cp_counts for s in self.sizes for y in self.yaws]
 
@@ -208,6 +263,12 @@ def resolve_pair(pair: str) -> str:
 
 # ---------------------------------------------------------------- production cell function
 
+def pair_objects(pair_dir: str) -> tuple[str, ...]:
+    """Object names of a pair folder's local scene (loading it: a broken MJCF is one
+    SceneError line naming the file, once, instead of an error in every cell)."""
+    return tuple(load_scene(Path(pair_dir) / "local.xml").object_names)
+
+
 @functools.lru_cache(maxsize=8)
 def load_clip(clip: str):
     """The clip as ``bench.pipeline.LoadedClip`` (grounded, rest frame dropped), once per process.
@@ -223,11 +284,6 @@ def load_clip(clip: str):
     return pipeline.load_clip(clip)
 
 
-@functools.lru_cache(maxsize=1)
-def _scratch_dir() -> Path:
-    return Path(tempfile.mkdtemp(prefix=f"avatar-sweep-{os.getpid()}-"))
-
-
 def build_pair(cell: Cell):
     """The SpacePair of a cell: the pair's local.xml and its variant as remote.xml."""
 
@@ -235,7 +291,7 @@ def build_pair(cell: Cell):
                        cp_count=cell.cp_count, seat_raise_m=cell.seat_raise_m)
     # the variant's folder is named after the source pair, so results carry its name (pair_name)
     name = Path(cell.pair).resolve().name or "pair"
-    d = write_pair(Path(cell.pair) / "local.xml", _scratch_dir() / name, spec)
+    d = write_pair(Path(cell.pair) / "local.xml", scratch_dir() / name, spec)
     return load_pair(d)
 
 
@@ -326,106 +382,8 @@ def execute_cell(cell_fn: CellFn, cell: Cell) -> dict[str, Any]:
     return row
 
 
-def cells_dir(out_dir: str | Path) -> Path:
-    return Path(out_dir) / "cells"
-
-
-def finished_ids(out_dir: str | Path) -> set[str]:
-    """Ids of the cells already stored (complete files only; temp files are ignored)."""
-    d = cells_dir(out_dir)
-    return {p.stem for p in d.glob("*.json")} if d.exists() else set()
-
-
-def write_cell(out_dir: str | Path, row: dict[str, Any]) -> Path:
-    """Persist one row atomically: temp file in the same folder, fsync, os.replace.
-
-    A write that fails midway leaves the previous cell file (if any) untouched and removes its
-    temp file; the error propagates."""
-    d = cells_dir(out_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    final = d / f"{row['cell_id']}.json"
-    fd, tmp = tempfile.mkstemp(prefix=f".{row['cell_id']}.", suffix=".tmp", dir=d)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(row, f, sort_keys=True, allow_nan=True)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)  # our own half-written temp file, never the cell
-        raise
-    return final
-
-
-def read_cells(out_dir: str | Path) -> list[dict[str, Any]]:
-    """All stored rows, in a deterministic order (axes, then parameters)."""
-    rows = []
-    for p in sorted(cells_dir(out_dir).glob("*.json")):
-        try:
-            rows.append(json.loads(p.read_text()))
-        except json.JSONDecodeError as e:
-            raise SweepError(f"{p}: corrupt cell file ({e.msg}); delete it to rerun") from e
-    return sorted(rows, key=_sort_key)
-
-
-def _sort_key(row: dict[str, Any]) -> tuple:
-    params = json.dumps({k: row[k] for k in sorted(row) if k.startswith("param_")}, sort_keys=True)
-    cp = row.get("cp_count")
-    return (row.get("clip", ""), row.get("method", ""), params, row.get("object", ""),
-            row.get("pair", ""), -1.0 if cp is None else float(cp), float(row.get("size", 0.0)),
-            float(row.get("yaw_deg", 0.0)))
-
-
-def write_results(out_dir: str | Path, csv: bool = False) -> Path:
-    """Rebuild OUT/results.parquet (and .csv) from the cell files; returns the parquet path."""
-
-    rows = read_cells(out_dir)
-    cols: list[str] = []
-    for r in rows:
-        cols.extend(k for k in r if k not in cols)
-    front = [c for c in (*AXES, "status", "message") if c in cols]
-    cols = front + sorted(c for c in cols if c not in front)
-    data = {c: [r.get(c) for r in rows] for c in cols}
-    arrays = {}
-    for c, vals in data.items():
-        kinds = {type(v) for v in vals if v is not None}
-        if kinds and kinds <= {float, int} and bool not in kinds:
-            arrays[c] = pa.array([None if v is None else float(v) for v in vals], pa.float64())
-        elif kinds == {bool}:
-            arrays[c] = pa.array(vals, pa.bool_())
-        else:
-            arrays[c] = pa.array([None if v is None else str(v) for v in vals], pa.string())
-    table = pa.table(arrays) if arrays else pa.table({"cell_id": pa.array([], pa.string())})
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    final = out / "results.parquet"
-    tmp = out / f".results.{os.getpid()}.parquet.tmp"
-    pq.write_table(table, tmp)
-    os.replace(tmp, final)
-    if csv:
-
-        tmpc = out / f".results.{os.getpid()}.csv.tmp"
-        pcsv.write_csv(table, tmpc)
-        os.replace(tmpc, out / "results.csv")
-    return final
-
-
-def read_results(path: str | Path) -> list[dict[str, Any]]:
-    """Rows of a results.parquet (or results.csv) as dicts."""
-    p = Path(path)
-    if not p.exists():
-        raise SweepError(f"{p}: results file not found")
-    if p.suffix == ".csv":
-
-        return pcsv.read_csv(p).to_pylist()
-
-    try:
-        return pq.read_table(p).to_pylist()
-    except Exception as e:  # noqa: BLE001 - pyarrow raises several types
-        raise SweepError(f"{p}: not a readable parquet file ({e})") from e
-
-
-def _init_worker(clips: tuple[str, ...], preload: bool) -> None:
+def _init_worker(clips: tuple[str, ...], preload: bool, parent: int) -> None:
+    die_with_parent(parent)
     if preload:
         for c in clips:
             try:
@@ -441,16 +399,18 @@ def run_sweep(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
 
     ``workers`` defaults to all local cores; 1 runs in this process (backend ray: the CPUs of
     the local Ray instance). ``ray_address`` (or ``RAY_ADDRESS``) points the ray backend at an
-    existing cluster instead. Returns all stored rows. One sweep process per ``out_dir`` at a
-    time (a second one would redo the same cells).
+    existing cluster instead. Returns the stored rows of ``cells`` (the table holds only
+    them). One sweep process per ``out_dir`` at a time: the folder is locked while this runs
+    (bench.locks.folder_lock; a second sweep refuses, naming this one's PID).
     """
     cells = list(cells)
-    cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
-    for stale in cells_dir(out_dir).glob(".*.tmp"):  # half-written files of a killed run
-        stale.unlink(missing_ok=True)
-    run_cells(cells, out_dir, cell_fn, workers, backend, progress, ray_address)
-    write_results(out_dir, csv=csv)
-    return read_cells(out_dir)
+    ids = [c.cell_id for c in cells]
+    with folder_lock(out_dir, "sweep"):
+        cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(cells_dir(out_dir))  # half-written files of a killed run (PID gone)
+        run_cells(cells, out_dir, cell_fn, workers, backend, progress, ray_address)
+        write_results(out_dir, csv=csv, ids=ids)
+        return read_cells(out_dir, ids)
 
 
 def run_cells(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_cell,
@@ -471,28 +431,22 @@ def run_cells(cells: Iterable[Cell], out_dir: str | Path, cell_fn: CellFn = run_
     todo = [c for c in cells if c.cell_id not in done]
     cells_dir(out_dir).mkdir(parents=True, exist_ok=True)
     bar = _bar(len(cells), len(cells) - len(todo), progress)
+    made_scratch = not has_scratch()
     try:
         if backend == "ray":
             _run_ray(todo, out_dir, cell_fn, workers, ray_address, bar)
         elif backend == "local":
+            if todo:
+                scratch_dir()  # the root is made here, so forked workers share it
             _run_local(todo, out_dir, cell_fn, workers, bar)
         else:
             raise SweepError(f"--backend {backend!r}: expected local or ray")
     finally:
         if bar is not None:
             bar.close()
+        if made_scratch:  # also after an error: no scratch folder left behind
+            drop_scratch()
     return [read_cell(out_dir, i) for i in ids]
-
-
-def read_cell(out_dir: str | Path, cell_id: str) -> dict[str, Any]:
-    """The stored row of one cell."""
-    p = cells_dir(out_dir) / f"{cell_id}.json"
-    try:
-        return json.loads(p.read_text())
-    except json.JSONDecodeError as e:
-        raise SweepError(f"{p}: corrupt cell file ({e.msg}); delete it to rerun") from e
-    except OSError as e:
-        raise SweepError(f"{p}: cannot read cell file ({e.strerror})") from e
 
 
 def _bar(total: int, initial: int, progress: bool):
@@ -516,7 +470,7 @@ def _run_local(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None, 
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx,
                              initializer=_init_worker,
-                             initargs=(clips, cell_fn is run_cell)) as pool:
+                             initargs=(clips, cell_fn is run_cell, os.getpid())) as pool:
         pending = {pool.submit(execute_cell, cell_fn, c) for c in todo}
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)

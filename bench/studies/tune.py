@@ -56,9 +56,16 @@ def load_objective(path: str | Path) -> Objective:
     p, doc, table = read_table(path, "objective", TuneError, "objective",
                           " of metric = weight")
     for k, v in table.items():
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise TuneError(f"{p}: objective weight of {k!r} must be a number, got {v!r}")
-    agg = doc.get("options", {}).get("aggregate", "mean")
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise TuneError(f"{p}: objective weight of {k!r} must be a finite number, got {v!r}")
+    extra = sorted(set(doc) - {"objective", "options"})
+    if extra:
+        raise TuneError(f"{p}: unknown key(s) {', '.join(extra)} (expected [objective] and "
+                        "[options])")
+    opts = doc.get("options", {})
+    if not isinstance(opts, dict) or set(opts) - {"aggregate"}:
+        raise TuneError(f"{p}: [options] takes aggregate = 'mean' or 'max' only")
+    agg = opts.get("aggregate", "mean")
     if agg not in ("mean", "max"):
         raise TuneError(f"{p}: options.aggregate must be 'mean' or 'max', got {agg!r}")
     return Objective(tuple((k, float(v)) for k, v in table.items()), agg)

@@ -11,6 +11,7 @@ from adapter.motion.skeleton import Motion, fk
 from bench.clips.load import ReadOptions, load_clip
 from bench.clips.signals import glitches, runs, smoothed_speed
 from bench.errors import BenchError
+from bench.io import OutputDir, check_input
 from bench.spaces.fit_scene.body import _Body, _floor_level, _stances
 from bench.spaces.fit_scene.model import BoxGeom, Contact, FitConfig, FitResult, FittedObject
 from bench.spaces.fit_scene.shapes import (
@@ -189,12 +190,14 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
 
 
 def fit_clip(path: str | Path, out_local: str | Path, config: FitConfig | None = None,
-             options: ReadOptions | None = None) -> FitResult:
+             options: ReadOptions | None = None, force: bool = False) -> FitResult:
     """Read a clip (BVH; T-pose frame dropped; ``options``: units, axes, roles), fit its scene
-    and write the pair folder."""
+    and write the pair folder (refused before the work if it is not fit-scene's to write)."""
+    check_input(path, "motion file")
+    OutputDir.claim(Path(out_local).parent, "fit-scene", force)
     motion, _ = load_clip(path, options=options or ReadOptions())
     if len(motion) < 2:
         raise BenchError(f"{path}: needs at least 2 frames to fit a scene")
     result = fit_scene(motion, config)
-    write_pair(result, out_local, config)
+    write_pair(result, out_local, config, force)
     return result

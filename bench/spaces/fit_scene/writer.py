@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from adapter.motion.bvh import write_bvh
+from bench.io import OutputDir
 from bench.spaces.fit_scene.body import _Body
 from bench.spaces.fit_scene.model import FitConfig, FitResult, FittedObject
 from bench.spaces.variants import make_variant
@@ -46,21 +47,26 @@ def _room(body_xy: np.ndarray, objects: list[FittedObject], margin: float) -> np
     return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
 
 
-def write_pair(result: FitResult, out_local: str | Path, config: FitConfig | None = None
-               ) -> Path:
-    """Write local.xml (at ``out_local``), remote.xml, user.bvh and user.labels.csv beside it."""
+def write_pair(result: FitResult, out_local: str | Path, config: FitConfig | None = None,
+               force: bool = False) -> Path:
+    """Write local.xml (at ``out_local``), remote.xml, user.bvh and user.labels.csv beside it.
 
+    The folder is claimed for ``fit-scene`` (bench.io.OutputDir: a non-empty folder that is
+    not an earlier fit-scene output is refused unless ``force``); the four files are staged
+    and renamed together, nothing else in the folder is touched."""
     cfg = config or FitConfig()
     out_local = Path(out_local)
-    d = out_local.parent
-    d.mkdir(parents=True, exist_ok=True)
+    od = OutputDir.claim(out_local.parent, "fit-scene", force)
     body_xy = _Body(result.motion).points[..., :2].reshape(-1, 2)
     room = _room(body_xy, result.objects, cfg.room_margin)
-    out_local.write_text(_scene_xml(f"{d.name}_local", room, result.objects))
     # the remote room comes from the sweeps' own variant code (bench.spaces.variants), so a fitted pair
     # is swept exactly like a shipped one: room scaled about its centre, objects moved with it
-
-    (d / "remote.xml").write_text(make_variant(out_local, size=cfg.remote_scale - 1.0))
-    write_bvh(result.motion, d / "user.bvh")
-    result.labels().write_csv(d / "user.labels.csv")
+    with od.stage():
+        with od.atomic(out_local.name) as local_tmp:
+            local_tmp.write_text(_scene_xml(f"{od.root.name}_local", room, result.objects))
+        od.write_text("remote.xml", make_variant(local_tmp, size=cfg.remote_scale - 1.0))
+        with od.atomic("user.bvh") as tmp:
+            write_bvh(result.motion, tmp)
+        with od.atomic("user.labels.csv") as tmp:
+            result.labels().write_csv(tmp)
     return out_local

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import mujoco
 import numpy as np
 
 from adapter.motion.rotations import quat_mul
+from bench.io import write_text
 from bench.spaces.variants.control_points import _floor_cp, _keep_cps, cp_subset
 from bench.spaces.variants.edits import (
     _absolutize_assets,
@@ -189,7 +189,5 @@ def write_pair(local_xml_path: str | Path, out_dir: str | Path, spec: VariantSpe
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for fname, txt in (("local.xml", local), ("remote.xml", remote)):
-        tmp = out / f".{fname}.{os.getpid()}.tmp"
-        tmp.write_text(txt)
-        os.replace(tmp, out / fname)
+        write_text(out / fname, txt)
     return out

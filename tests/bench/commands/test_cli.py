@@ -225,13 +225,10 @@ def test_adapt_keeps_streaming_through_nan_frames(cmu_dir, tmp_path, capsys):
 
 def test_version_names_the_package_and_its_engines(capsys) -> None:
     import mujoco
-    import pytest
 
     from bench.cli import main
 
-    with pytest.raises(SystemExit) as e:
-        main(["--version"])
-    assert e.value.code == 0
+    assert main(["--version"]) == 0  # argparse's exit, returned as the exit code
     out = capsys.readouterr().out.strip()
     assert out.startswith("avatar-bench ") and f"mujoco {mujoco.__version__}" in out
 
@@ -242,8 +239,13 @@ def test_first_run_says_kernels_compile_and_quiet_silences_it(monkeypatch, capsy
     from bench import cli
 
     monkeypatch.setattr(cli, "kernels_to_compile", lambda: ["adapter.kinematics.fk_into"])
-    cli._announce_compilation(argparse.Namespace(command="demo", quiet=False))
+    monkeypatch.setattr(cli, "NOTICE_DELAY_S", 0.0)
+    cli._announce_compilation(argparse.Namespace(command="demo", quiet=False)).join(5)
     assert "compiling kernels (first run only" in capsys.readouterr().err
+    # a run that ends (bad input) before the delay prints nothing but its error
+    monkeypatch.setattr(cli, "NOTICE_DELAY_S", 30.0)
+    cli._announce_compilation(argparse.Namespace(command="demo", quiet=False)).cancel()
+    assert capsys.readouterr().err == ""
     cli._announce_compilation(argparse.Namespace(command="demo", quiet=True))
     cli._announce_compilation(argparse.Namespace(command="gate", quiet=False))  # not a long one
     assert capsys.readouterr().err == ""

@@ -128,17 +128,19 @@ def test_sigkill_then_resume_gives_the_same_table(tmp_path: Path) -> None:
     cells = out / "cells"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        if cells.exists() and len(list(cells.glob("*.json"))) >= 8:
+        if cells.exists() and len(list(cells.glob("[!.]*.json"))) >= 8:
             break
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, mid-run
     proc.wait()
-    n_before = len(list(cells.glob("*.json")))
+    n_before = len(list(cells.glob("[!.]*.json")))
     assert 8 <= n_before < 60, n_before
     assert not (out / "results.parquet").exists()
-    for p in cells.glob("*.json"):  # every stored cell is complete JSON
+    for p in cells.glob("[!.]*.json"):  # every stored cell is complete JSON
         json.loads(p.read_text())
-    (cells / ".deadbeef.half.tmp").write_text('{"cell_id": "dead')  # as a kill can leave
+    # as a kill leaves: a half-written temp file of the dead writer (bench.io's temp name)
+    (cells / f".deadbeef.json.{proc.pid}-0badcafe.tmp").write_text('{"cell_id": "dead')
+    (cells / ".notes.tmp").write_text("a user's file: never removed")
     calls = []
 
     def counting(cell: Cell) -> dict:
@@ -156,7 +158,7 @@ def test_sigkill_then_resume_gives_the_same_table(tmp_path: Path) -> None:
     calls.clear()
     run_sweep(small_spec(tmp_path).cells(), out, cell_fn=counting, workers=1, progress=False)
     assert calls == [] and len(read_results(out / "results.parquet")) == 60
-    assert not list(cells.glob(".*.tmp"))
+    assert [p.name for p in cells.glob(".*.tmp")] == [".notes.tmp"]
 
 
 def test_parallel_equals_serial(tmp_path: Path) -> None:
@@ -322,15 +324,20 @@ def test_a_cell_write_failing_midway_leaves_no_partial_cell(tmp_path: Path, monk
     assert len(replaced) == 1 and Path(replaced[0][1]) == final and len(synced) == 1
     assert Path(replaced[0][0]).parent == final.parent and Path(replaced[0][0]) != final
 
-    def half_dump(obj, f, **kw):
-        f.write(json.dumps(obj)[:10])  # half a row reaches the file, then the disk fails
-        raise OSError("disk full")
+    real_write = Path.write_text
 
-    monkeypatch.setattr(sweep.json, "dump", half_dump)
-    with pytest.raises(OSError, match="disk full"):
+    def half_write(self, text, *a, **kw):
+        real_write(self, text[:10])  # half a row reaches the file, then the disk fails
+        raise OSError(28, "disk full")
+
+    monkeypatch.setattr(Path, "write_text", half_write)
+    from bench.io import OutputError
+
+    with pytest.raises(OutputError, match="disk full"):  # one line naming the file
         sweep.write_cell(out, {"cell_id": "c1", "status": "ok", "x": 2.0})
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(OutputError, match="disk full"):
         sweep.write_cell(out, {"cell_id": "c2", "status": "ok", "x": 3.0})
+    monkeypatch.setattr(Path, "write_text", real_write)
     assert json.loads(final.read_text()) == old  # the previous complete cell is untouched
     assert sorted(p.name for p in sweep.cells_dir(out).iterdir()) == ["c1.json"]
     assert sweep.finished_ids(out) == {"c1"} and len(replaced) == 1
