@@ -186,7 +186,8 @@ def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel):
     (tmp_path / "pair").mkdir()
     for side in ("local", "remote"):
         (tmp_path / "pair" / f"{side}.xml").write_text(scene(room))
-    write_bvh(m, tmp_path / "user.bvh")
+    long = Motion(skel, 30.0, np.tile(root[:1], (30, 1)), identity(skel, 30))  # >= 0.5 s: a clip
+    write_bvh(long, tmp_path / "user.bvh")
     rc = main(["render", "--motion", str(tmp_path / "user.bvh"), "--avatar",
                str(tmp_path / "user.bvh"), "--pair", str(tmp_path / "pair"), "--width", "64",
                "--height", "48", "--out", str(tmp_path / "cli.png"), "--sheet", "2"])

@@ -110,7 +110,8 @@ def test_workers_die_with_their_parent(tmp_path: Path) -> None:
     assert len(rows) == 60
 
 
-def test_scratch_folder_removed_after_an_error(tmp_path: Path) -> None:
+def test_scratch_folder_removed_after_an_error(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.setattr(sf, "_SCRATCH", {})  # as in a fresh sweep process
     seen: list[Path] = []
 
     def failing(cell: sw.Cell) -> dict:
