@@ -21,6 +21,8 @@ joint) rest on the seat with 5 mm to spare, touching it without sinking into it.
 from __future__ import annotations
 
 import csv
+import io
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +30,7 @@ import numpy as np
 
 from adapter.motion.roles import KEY_JOINTS
 from bench.errors import BenchError
+from bench.io import read_text
 
 COLUMNS = ("frame", "time", "action") + KEY_JOINTS
 CONTACT_TOL = 0.02  # m
@@ -80,20 +83,23 @@ class Labels:
 def read_labels(path: str | Path) -> Labels:
     """Read a labels CSV written by ``Labels.write_csv``; the frame rate comes from the times."""
     path = Path(path)
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise BenchError(f"{path}: cannot read labels ({e.strerror})") from None
+    rows = list(csv.reader(io.StringIO(read_text(path, "labels CSV file"), newline="")))
     if not rows or tuple(rows[0]) != COLUMNS:
         raise BenchError(f"{path}:1: expected header {','.join(COLUMNS)}")
     actions, contacts, times = [], [], []
     for ln, r in enumerate(rows[1:], start=2):
         if len(r) != len(COLUMNS):
             raise BenchError(f"{path}:{ln}: expected {len(COLUMNS)} columns, got {len(r)}")
-        if int(r[0]) != ln - 2:
-            raise BenchError(f"{path}:{ln}: frame {r[0]} out of order (expected {ln - 2})")
-        times.append(float(r[1]))
+        if r[0].strip() != str(ln - 2):
+            raise BenchError(f"{path}:{ln}: frame {r[0]!r} out of order (expected {ln - 2})")
+        try:
+            t = float(r[1])
+        except ValueError:
+            t = math.nan
+        if not (math.isfinite(t) and (not times or t > times[-1])):
+            raise BenchError(f"{path}:{ln}: time {r[1]!r} is not a finite time after the "
+                             "previous row's")
+        times.append(t)
         actions.append(r[2])
         contacts.append(tuple(r[3:8]))
     fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 else 120.0

@@ -58,13 +58,9 @@ def load_objective(path: str | Path) -> Objective:
     for k, v in table.items():
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise TuneError(f"{p}: objective weight of {k!r} must be a finite number, got {v!r}")
-    extra = sorted(set(doc) - {"objective", "options"})
-    if extra:
-        raise TuneError(f"{p}: unknown key(s) {', '.join(extra)} (expected [objective] and "
-                        "[options])")
     opts = doc.get("options", {})
-    if not isinstance(opts, dict) or set(opts) - {"aggregate"}:
-        raise TuneError(f"{p}: [options] takes aggregate = 'mean' or 'max' only")
+    if not isinstance(opts, dict):
+        raise TuneError(f"{p}: options must be a table ([options] aggregate = 'mean' or 'max')")
     agg = opts.get("aggregate", "mean")
     if agg not in ("mean", "max"):
         raise TuneError(f"{p}: options.aggregate must be 'mean' or 'max', got {agg!r}")

@@ -63,6 +63,16 @@ def d(cmu_dir: Path, tmp_path_factory) -> Path:
         far[k] = " ".join(v)
     (d / "far.bvh").write_text("\n".join(far) + "\n")
     (d / "empty.bvh").write_text("")
+    for name, text in (("lab_header", "frame,when\n0,0\n"),
+                       ("lab_time", "frame,time,action,root,lhand,rhand,lfoot,rfoot\n"
+                                    "0,zero,walk,,,,,\n"),
+                       ("lab_bytes", None)):
+        shutil.copy(d / "good.bvh", d / f"{name}.bvh")
+        lab = d / f"{name}.labels.csv"
+        if text is None:
+            lab.write_bytes(b"frame,time_s\n\xff\xfe\n")
+        else:
+            lab.write_text(text)
     (d / "folder.bvh").mkdir()
     (d / "text.bvh").write_text("hello, this is not motion capture\n")
     (d / "binary.bvh").write_bytes(bytes(range(256)) * 8)
@@ -101,7 +111,6 @@ def d(cmu_dir: Path, tmp_path_factory) -> Path:
     (d / "script_extra.toml").write_text('speed = 3\n[[action]]\ntype = "walk"\nto = [1, 1]\n')
     (d / "script_bad.toml").write_text('[[action]]\ntype = "fly"\n')
     (d / "objective_inf.toml").write_text("[objective]\nskate_mm = inf\n")
-    (d / "objective_extra.toml").write_text("[objective]\nskate_mm = 1\n[other]\nx = 1\n")
     (d / "objective_nonutf8.toml").write_bytes(b"[objective]\nskate_mm = 1 # \xff\n")
     return d
 
@@ -136,6 +145,12 @@ def _cases() -> list[Case]:
                                        what="ASF skeleton file")),
         Case("adapt-asf-missing", ("adapt", "--motion", "{d}/clip.amc", "--asf", "{d}/no.asf",
                                    *adapt[1:]), "no.asf"),
+        Case("labels-header", ("adapt", "--motion", "{d}/lab_header.bvh", *adapt[1:]),
+             "lab_header.labels.csv:1: expected header frame,time,action"),
+        Case("labels-time", ("adapt", "--motion", "{d}/lab_time.bvh", *adapt[1:]),
+             "lab_time.labels.csv:2: time 'zero' is not a finite time"),
+        Case("labels-bytes", ("adapt", "--motion", "{d}/lab_bytes.bvh", *adapt[1:]),
+             "lab_bytes.labels.csv: line 2: not UTF-8 text"),
         Case("adapt-amc-no-asf", ("adapt", "--motion", "{d}/clip.amc", *adapt[1:]),
              "an AMC file needs --asf"),
         # ---- flags
@@ -345,9 +360,6 @@ def _cases() -> list[Case]:
         Case("tune-objective-inf", ("tune", "--param", "beta", "--objective",
                                     "{d}/objective_inf.toml", "--results", "{d}/x.parquet"),
              "objective weight of 'skate_mm' must be a finite number"),
-        Case("tune-objective-extra", ("tune", "--param", "beta", "--objective",
-                                      "{d}/objective_extra.toml", "--results", "{d}/x.parquet"),
-             "unknown key(s) other"),
         Case("tune-objective-nonutf8", ("tune", "--param", "beta", "--objective",
                                         "{d}/objective_nonutf8.toml", "--results",
                                         "{d}/x.parquet"), "line 2: not UTF-8 text"),
