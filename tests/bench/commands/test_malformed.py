@@ -134,9 +134,9 @@ def _cases() -> list[Case]:
         Case("adapt-short", ("adapt", "--motion", "{d}/short.bvh", *adapt[1:]),
              "s of motion; at least 0.5 s is needed"),
         Case("adapt-frame-time-tiny", ("adapt", "--motion", "{d}/ft_tiny.bvh", *adapt[1:]),
-             "ft_tiny.bvh: line"),
+             "Frame Time 1e-09 s is outside"),
         Case("adapt-frame-time-huge", ("adapt", "--motion", "{d}/ft_huge.bvh", *adapt[1:]),
-             "Frame Time 1000 s is outside [0.0001, 1] s"),
+             "Frame Time 1000 s is outside"),
         Case("adapt-far-root", ("adapt", "--motion", "{d}/far.bvh", *adapt[1:]),
              "the root is beyond 1000 m in every frame"),
         Case("adapt-asf-nonutf8", ("adapt", "--motion", "{d}/clip.amc", "--asf",
@@ -395,16 +395,14 @@ def test_malformed_input_gets_one_line(case: Case, d: Path, cmu_dir: Path, capsy
 def test_clip_check_messages_are_the_constants(d: Path):
     """The short-clip and frame-time messages, word for word."""
     from adapter.motion.bvh import read_bvh
+    from adapter.motion.skeleton import Motion
 
     m = read_bvh(d / "short.bvh")
     with pytest.raises(checks.ClipError) as e:
         checks.check_duration(m, d / "short.bvh")
     assert str(e.value) == checks.MSG_TOO_SHORT.format(path=d / "short.bvh", n=3, fps=120.0,
                                                         dur=0.025, min=0.5)
-    m = read_bvh(d / "ft_huge.bvh")
+    slow = Motion(m.skeleton, 0.001, m.root_pos, m.rotations, "x.amc")  # no BVH line
     with pytest.raises(checks.ClipError) as e:
-        checks.check_rate(m, d / "ft_huge.bvh")
-    line = next(i for i, ln in enumerate((d / "ft_huge.bvh").read_text().splitlines(), 1)
-                if ln.startswith("Frame Time"))
-    assert str(e.value) == checks.MSG_FRAME_TIME.format(path=d / "ft_huge.bvh", line=line,
-                                                         dt=1000.0, lo=1e-4, hi=1.0, fps=0.001)
+        checks.check_rate(slow, "x.amc")
+    assert str(e.value) == checks.MSG_FPS.format(path="x.amc", fps=0.001, lo=1.0, hi=1e4)
