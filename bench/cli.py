@@ -18,10 +18,12 @@ import os
 import sys
 import threading
 import traceback
+from functools import partialmethod
 from importlib import metadata
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 from adapter.errors import AdapterError
 from adapter.kernels import kernels_to_compile
@@ -114,6 +116,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_progress_bars() -> None:
+    """-q: every tqdm bar disabled, in this process (tqdm read its environment defaults when it
+    was imported, so its constructor default is replaced) and in spawned workers (environment)."""
+    os.environ["TQDM_DISABLE"] = "1"
+    tqdm.__init__ = partialmethod(tqdm.__init__, disable=True)
+
+
 #: the compilation notice waits this long (s): a run that fails on bad input before then
 #: prints its one error line and nothing else
 NOTICE_DELAY_S = 3.0
@@ -149,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_OK
         prog = f"avatar-bench {args.command}"
         if getattr(args, "quiet", False):
-            os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it at every bar, here and in workers
+            _silence_progress_bars()
         notice = _announce_compilation(args)
         return int(args._run(args) or 0)
     except SystemExit as e:  # argparse (--help, usage errors) and explicit exits

@@ -252,3 +252,16 @@ def test_first_run_says_kernels_compile_and_quiet_silences_it(monkeypatch, capsy
     monkeypatch.setattr(cli, "kernels_to_compile", lambda: [])
     cli._announce_compilation(argparse.Namespace(command="demo", quiet=False))
     assert capsys.readouterr().err == ""
+
+
+def test_quiet_disables_progress_bars_in_process(monkeypatch, capsys) -> None:
+    import tqdm as tqdm_module
+
+    from bench import cli
+
+    monkeypatch.setattr(tqdm_module.tqdm, "__init__", tqdm_module.tqdm.__init__)  # restored after
+    monkeypatch.setenv("TQDM_DISABLE", "0")
+    cli._silence_progress_bars()
+    for _ in tqdm_module.tqdm(range(3), desc="should-not-show"):
+        pass
+    assert "should-not-show" not in capsys.readouterr().err
