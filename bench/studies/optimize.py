@@ -40,6 +40,7 @@ try:
 except ImportError:  # pragma: no cover
     fcntl = None
 
+from bench.io import pid_alive
 from bench.studies.objective import StudyObjective
 from bench.studies.search_space import SearchParam
 from bench.studies.sweep import STATUS_ERROR, STATUS_OK, Cell, CellFn, run_cell, run_cells
@@ -295,12 +296,8 @@ def _alive(token: str) -> bool:
     if host != socket.gethostname() or not pid_text.isdigit():
         return True  # another machine: only the heartbeat can tell
     pid = int(pid_text)
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+    if not pid_alive(pid):
         return False
-    except PermissionError:
-        return True
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except (OSError, IndexError):
