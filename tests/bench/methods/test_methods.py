@@ -89,7 +89,7 @@ def test_example_plugin_through_the_cli(walk, cmu_dir, tmp_path):
     assert "mymod:factory" in r.stdout and r.stderr.strip() == ""
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["method"] == "mymod:factory" and metrics["method_fault_frames"] == 0
-    assert np.isnan(metrics["avatar"]["root_onset_distance_m"])  # no F_P targets given: n/a
+    assert metrics["avatar"]["root_onset_distance_m"] is None  # no F_P targets given: n/a (null)
     avatar = read_bvh(out / "avatar.bvh")
     lead = metrics["avatar_bvh"]["filled_leading_frames"]  # avatar.bvh lines up with the file
     assert len(avatar) == lead + len(clip.motion) == metrics["avatar_bvh"]["input_frames"]
