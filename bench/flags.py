@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 
 MSG_NUMBER = "expected a finite number{bounds}, got {value!r}"
@@ -97,6 +98,21 @@ def choice_list(choices: tuple[str, ...]) -> Callable[[str], tuple[str, ...]]:
 fps = number(FPS_MIN, FPS_MAX)
 positive = number(0.0, lo_open=True)
 workers = integer(1, 256)
+
+
+def add_workers(p: argparse.ArgumentParser) -> None:
+    """``--workers K``: processes of a command that spreads work (sweep, corpus, suite, tune)."""
+    p.add_argument("--workers", type=workers, default=None,
+                   help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
+
+
+def add_backend(p: argparse.ArgumentParser) -> None:
+    """``--backend local|ray`` and ``--ray-address`` of a command that runs sweep cells."""
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray tasks (optional extra)")
+    p.add_argument("--ray-address", default=None, metavar="ADDR",
+                   help="--backend ray: an existing cluster (default: RAY_ADDRESS, else a "
+                   "private local instance with --workers CPUs)")
 
 
 def add_force(p: argparse.ArgumentParser, what: str = "the files this command writes") -> None:

@@ -8,12 +8,11 @@ the same settings skips them.
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
 from bench import flags
 from bench.io import check_input_dir
-from bench.methods import DEFAULT_METHODS, method_help, parse_method_list
+from bench.methods import DEFAULT_METHODS, add_method_arguments, methods_from_args
 from bench.studies.compare import format_method_summary, method_summary
 from bench.studies.corpus import STATUS_OK, run_corpus
 
@@ -25,16 +24,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "subject's ASF beside them (16_11.amc + 16.asf); other files are skipped")
     p.add_argument("--pair", required=True, help="pair folder or shipped pair name (office, "
                    "lounge, corridor) for the clips that do not get a fitted pair")
-    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
-                   help="comma list of methods (default: the paper's adapter with the tps, "
-                   "affine and naive mappings)")
-    p.add_argument("--method", action="append", metavar="METHOD",
-                   help=f"{method_help()}; repeatable, replaces --methods")
+    add_method_arguments(p, DEFAULT_METHODS)
     p.add_argument("--fit", default="auto", choices=["auto", "always", "never"],
                    help="fitted scene under the clip's contacts: auto = for clips with a seat or "
                    "raised-foot contact (default), always, never")
-    p.add_argument("--workers", type=flags.workers, default=None,
-                   help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
+    flags.add_workers(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, help="output folder (a rerun resumes; a non-empty "
                    "folder that is not an earlier corpus is refused; locked while running)")
@@ -44,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
 
     check_input_dir(args.data, "folder of clips")
-    methods = parse_method_list(args.method or args.methods)
+    methods = methods_from_args(args)
     t0 = time.perf_counter()
     rows = run_corpus(args.data, args.pair, args.out, methods=methods, fit=args.fit,
                       workers=args.workers, progress=not args.no_progress, force=args.force)

@@ -24,7 +24,7 @@ from bench import flags
 from bench.errors import BenchError
 from bench.evaluation.tables import compare_summaries, format_markdown, format_table
 from bench.io import OutputDir
-from bench.methods import DEFAULT_METHODS, fault_exit_code, method_help, parse_method_list
+from bench.methods import DEFAULT_METHODS, add_method_arguments, fault_exit_code, methods_from_args
 from bench.pipeline import adapt_clip, default_clip
 from bench.reports.run_outputs import write_outputs
 
@@ -34,11 +34,7 @@ HELP = "run the embedded default (generated office clip) with tps, affine and na
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="demo_out", help="output folder (default: demo_out); a "
                    "non-empty folder that is not an earlier demo output is refused")
-    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
-                   help="comma-separated methods (default: the paper's adapter with the tps, "
-                   "affine and naive mappings)")
-    p.add_argument("--method", action="append", metavar="METHOD",
-                   help=f"{method_help()}; repeatable, replaces --methods")
+    add_method_arguments(p, DEFAULT_METHODS)
     p.add_argument("--markdown", action="store_true",
                    help="also print the key metrics as README's markdown table")
     p.add_argument("--check-against", metavar="SUMMARY_JSON",
@@ -62,7 +58,7 @@ def _read_summary(path: str) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    methods = parse_method_list(args.method or args.methods)
+    methods = methods_from_args(args)
     other = _read_summary(args.check_against) if args.check_against else None
     od = OutputDir.claim(args.out, "demo", args.force)
     t0 = time.perf_counter()

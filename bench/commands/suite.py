@@ -9,10 +9,10 @@ same DIR resumes (finished cells are kept), locally or on Ray.
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
-from bench.methods import method_help, parse_method_list
+from bench import flags
+from bench.methods import add_method_arguments, methods_from_args
 from bench.studies.suite import FULL, QUICK, QUICK_CLIPS, SUITE_ID, SuiteGrid, run_suite
 from bench.studies.sweep import parse_range
 
@@ -20,10 +20,7 @@ HELP = f"run the versioned benchmark {SUITE_ID} for some methods and write its l
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--methods", default=None, metavar="M1,M2",
-                   help=f"comma list of methods: each {method_help()}")
-    p.add_argument("--method", action="append", metavar="METHOD",
-                   help="one more method (repeatable; added to --methods)")
+    add_method_arguments(p, ("tps",))
     p.add_argument("--quick", action="store_true",
                    help=f"the subset: default clip + {', '.join(QUICK_CLIPS)}, "
                    f"{len(QUICK.sizes)} sizes x {len(QUICK.yaws)} yaws")
@@ -33,20 +30,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="replace the suite's object yaws in degrees (a custom grid)")
     p.add_argument("--data", default=None,
                    help="folder of the CMU clips (default: $AVATAR_ADAPT_DATA)")
-    p.add_argument("--workers", type=int, default=None,
-                   help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local",
-                   help="local process pool (default) or Ray tasks (optional extra)")
-    p.add_argument("--ray-address", default=None, metavar="ADDR",
-                   help="--backend ray: an existing cluster (default: RAY_ADDRESS, else a "
-                   "private local instance with --workers CPUs)")
+    flags.add_workers(p)
+    flags.add_backend(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, help="output folder (a rerun resumes)")
 
 
 def run(args: argparse.Namespace) -> int:
-    methods = parse_method_list([*([args.methods] if args.methods else []),
-                                 *(args.method or [])] or "tps")
+    methods = methods_from_args(args)
     grid = None
     if args.size is not None or args.yaw is not None:
         fixed = QUICK if args.quick else FULL

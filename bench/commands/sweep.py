@@ -12,7 +12,6 @@ While a sweep runs, OUT is locked: a second sweep into it refuses and names the 
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import time
 from collections import Counter
@@ -69,13 +68,8 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
     parser.add_argument("--seat-raise", type=flags.number(-1.0, 1.0), default=0.0, metavar="M",
                         help="raise --object's seat by M metres, stretching only below it (a "
                         "non-affine change; with an affine one the cp count cannot matter)")
-    parser.add_argument("--workers", type=flags.workers, default=None,
-                        help=f"processes (default: all {os.cpu_count()} cores; 1 = in process)")
-    parser.add_argument("--backend", choices=("local", "ray"), default="local",
-                        help="local process pool (default) or Ray tasks (optional extra)")
-    parser.add_argument("--ray-address", default=None, metavar="ADDR",
-                        help="--backend ray: an existing cluster (default: RAY_ADDRESS, else a "
-                        "private local instance with --workers CPUs)")
+    flags.add_workers(parser)
+    flags.add_backend(parser)
     parser.add_argument("--config", default=None, metavar="F.toml",
                         help="AdapterConfig TOML for every cell (adapt --config's format, e.g. "
                         "tune's best.toml); --param values override its keys")

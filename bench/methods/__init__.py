@@ -9,9 +9,11 @@ from bench.methods.registry import (
     ENTRY_POINT_GROUP,
     MethodError,
     MethodRef,
+    add_method_arguments,
     available,
     load_factory,
     method_help,
+    methods_from_args,
     parse_method,
     parse_method_list,
     registered,
@@ -20,6 +22,7 @@ from bench.methods.runner import FAULT_FLAGS, MethodFrame, MethodRun, fault_exit
 
 __all__ = [
     "DEFAULT_METHODS", "ENTRY_POINT_GROUP", "FAULT_FLAGS", "MethodError", "MethodFrame",
-    "MethodRef", "MethodRun", "available", "fault_exit_code", "load_factory", "method_help", "parse_method",
-    "parse_method_list", "registered", "run_method",
+    "MethodRef", "MethodRun", "add_method_arguments", "available", "fault_exit_code", "load_factory",
+    "method_help", "parse_method",
+    "methods_from_args", "parse_method_list", "registered", "run_method",
 ]

@@ -17,6 +17,7 @@ resolved here without importing anything (:func:`parse_method`), so a typo fails
 
 from __future__ import annotations
 
+import argparse
 import functools
 import importlib
 import re
@@ -122,6 +123,26 @@ def parse_method_list(text: str | Iterable[str]) -> tuple[str, ...]:
     if not names:
         raise MethodError("no method given (expected a comma list, e.g. tps,mink)")
     return tuple(names)
+
+
+def add_method_arguments(p: argparse.ArgumentParser, default: Iterable[str]) -> None:
+    """``--methods M1,M2`` (default ``default``) and the repeatable ``--method M``.
+
+    ``--method`` adds to an explicit ``--methods`` and replaces the default otherwise (read them
+    back with :func:`methods_from_args`).
+    """
+    shown = ",".join(default)
+    p.add_argument("--methods", default=None, metavar="M1,M2",
+                   help=f"comma list of methods (default: {shown}); each {method_help()}")
+    p.add_argument("--method", action="append", metavar="METHOD",
+                   help="one more method (repeatable; added to --methods, else replaces the default)")
+    p.set_defaults(_default_methods=tuple(default))
+
+
+def methods_from_args(args: argparse.Namespace) -> tuple[str, ...]:
+    """The checked method names given by :func:`add_method_arguments`'s flags."""
+    given = [*([args.methods] if args.methods else []), *(args.method or [])]
+    return parse_method_list(given or list(args._default_methods))
 
 
 def load_factory(method: str | MethodRef) -> MethodFactory:

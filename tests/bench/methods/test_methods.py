@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import os
@@ -17,6 +18,8 @@ from bench.methods import (
     DEFAULT_METHODS,
     ENTRY_POINT_GROUP,
     MethodError,
+    add_method_arguments,
+    methods_from_args,
     parse_method,
     parse_method_list,
     registered,
@@ -152,3 +155,15 @@ def test_a_factory_that_raises_is_unavailable_not_a_crash(walk):
     assert run.fault_frames == 10 and len(run.faults) == 1
     assert "frame 0: building it raised" in run.faults[0]
     assert all(f.flags == ("method_unavailable", "held", "no_good_frame") for f in run.frames)
+
+
+def test_method_flags_add_or_replace_the_default() -> None:
+    """--method replaces the default list, adds to an explicit --methods; both are checked."""
+    p = argparse.ArgumentParser()
+    add_method_arguments(p, ("tps", "affine"))
+    assert methods_from_args(p.parse_args([])) == ("tps", "affine")
+    assert methods_from_args(p.parse_args(["--method", "naive"])) == ("naive",)
+    assert methods_from_args(p.parse_args(["--methods", "tps", "--method", "naive",
+                                           "--method", "tps"])) == ("tps", "naive")
+    with pytest.raises(MethodError, match="unknown method"):
+        methods_from_args(p.parse_args(["--method", "tsp"]))
