@@ -19,8 +19,10 @@ the current frame and is not blended, so rigidly moved rooms reproduce the user 
 Where each stage lives: targets (Sec. 5), importance (Sec. 6), stages (Sec. 7 terms and
 weights) over solver (LM), refine (Sec. 8 lift and blend), clearance (limb clearance, beyond the
 paper), stream (faults, beyond the paper). Streaming faults (None, NaN, a root jump over
-``teleport_distance``) never raise: the last good avatar pose is held and flagged
-(adapter.stream); the next good frame recovers. Other flags: "no_heading" (pelvis facing up or
+``teleport_distance``, a root beyond 1 km or over 1 m outside the local room) never raise: the
+last good avatar pose is held and flagged (adapter.stream); the next good frame recovers. Events
+of adapted frames: "flip" (a joint turned > 90 deg in one frame), "bad_dt" (dt not finite or
+<= 0: 1 / fps used). Other flags: "no_heading" (pelvis facing up or
 down: last heading kept), "refined_<effector>" (Sec. 8 lift applied), "clear_<limb>".
 Nothing here imports MuJoCo or allocates large arrays per frame.
 """
@@ -53,7 +55,7 @@ from adapter.stages import (
     spine_stage,
     temporal_sw,
 )
-from adapter.stream import StreamGuard, held_pose
+from adapter.stream import StreamGuard, check_dt, held_pose
 from adapter.targets import SceneDistances, floor_targets, object_targets, user_heading
 
 STAGES = ("targets", "root", "spine", "limbs", "refine", "blend")
@@ -121,7 +123,8 @@ class Adapter:
                                        self.local_scene)
         self.ws = Workspace(km.n_joints, len(self.joints.spine_vars))
         self.blend = TemporalBlend(km.n_joints)
-        self.guard = StreamGuard(km.n_joints, cfg.teleport_distance, cfg.teleport_accept)
+        self.guard = StreamGuard(km.n_joints, cfg.teleport_distance, cfg.teleport_accept,
+                                 room=getattr(pair.local, "room", None))
         self.history: deque[AvatarFrame] = deque(maxlen=cfg.history_size)
         self.reset()
         self._warm_up()
@@ -148,7 +151,9 @@ class Adapter:
         J = self.km.n_joints
         rest = np.zeros((J, 4))
         rest[:, 0] = 1.0
-        self.step(Frame(np.zeros(3), rest), dt=1.0 / self.config.fps)
+        # straight into the method, past the stream guard: the origin may lie outside the local
+        # room, and a held frame would leave the kernels cold
+        self._adapt(Frame(np.zeros(3), rest), 1.0 / self.config.fps, time.perf_counter())
         mats_to_quats(self.ws.Rl, np.empty((J, 4)))
 
     # ------------------------------------------------------------------ API
@@ -178,7 +183,7 @@ class Adapter:
     def step(self, frame: Frame | None, dt: float | None = None) -> AvatarFrame:
         """Adapt one streamed user frame (None or NaN frames are held, never raised)."""
         t_start = time.perf_counter()
-        dt = 1.0 / self.config.fps if dt is None else float(dt)
+        dt, dt_flags = check_dt(dt, self.config.fps)
         verdict = self.guard.check(frame)
         if verdict.restart:  # a teleport accepted: the temporal state starts over
             self.ws.clear_warm_starts()
@@ -187,9 +192,12 @@ class Adapter:
             held = held_pose(verdict.fault, self._last_good, self.km.n_joints)
             ms = 1e3 * (time.perf_counter() - t_start)
             out = AvatarFrame(held.root_pos, held.rotations, held.closest_object,
-                              held.importance, flags=held.flags, time_ms={"total": ms})
+                              held.importance, flags=held.flags + dt_flags,
+                              time_ms={"total": ms})
         else:
             out = self._adapt(frame, dt, t_start)
+            if verdict.events or dt_flags:
+                out.flags = out.flags + verdict.events + dt_flags
             self._last_good = out
         self.history.append(out)
         return out

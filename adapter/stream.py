@@ -6,16 +6,33 @@ A frame that is None ("missing"), of the wrong shape ("bad_shape"), holds NaN or
 the last good avatar pose and flags it (plus "held"; "no_good_frame" before any good frame).
 A jump confirmed by ``teleport_accept`` consecutive consistent frames is accepted: the stream
 really moved, and the temporal state (warm starts, blend) restarts.
+
+A root no capture can mean is held the same way, but never accepted however long it stays: any
+coordinate beyond ``FAR_ROOT_M`` (1 km: wrong units or garbage, "far_root"), or more than
+``ROOM_MARGIN_M`` (1 m) outside the local room ("outside_room"; the adapter maps the local room,
+so a user 810 m away would drag the avatar out of the remote one). Good frames can still carry
+event flags: "flip", a joint rotating more than ``FLIP_DEG`` (90 deg) in one frame (a mocap
+flip or spin, adapted as given), and "bad_dt", a frame step that is not a finite positive
+number (the nominal 1 / fps is used instead).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
 
-FAULTS = ("missing", "bad_shape", "nan_input", "bad_quaternion", "teleport")
+from mjcf_scenes.geometry import polygon_signed_distance
+
+FAULTS = ("missing", "bad_shape", "nan_input", "bad_quaternion", "far_root", "outside_room",
+          "teleport")
+EVENTS = ("flip", "bad_dt")  # flags of frames that are adapted all the same
 QUAT_NORM_TOL = 0.1  # |1 - |q|| beyond this is corrupt data, not rounding
+FAR_ROOT_M = 1000.0  # m: a root coordinate beyond this is no position in any room
+ROOM_MARGIN_M = 1.0  # m: a root this far outside the local room is no user in it
+FLIP_DEG = 90.0  # deg: a joint rotating more than this between two frames flipped
+_FLIP_COS = math.cos(math.radians(FLIP_DEG) / 2.0)  # |<q, q_prev>| below this: a flip
 
 
 class Verdict(NamedTuple):
@@ -24,6 +41,7 @@ class Verdict(NamedTuple):
 
     fault: str | None
     restart: bool = False
+    events: tuple[str, ...] = ()  # EVENTS of a good frame ("flip")
 
 
 class HeldPose(NamedTuple):
@@ -38,19 +56,33 @@ class HeldPose(NamedTuple):
 
 
 class StreamGuard:
-    """Checks each streamed frame and keeps the teleport bookkeeping."""
+    """Checks each streamed frame and keeps the teleport bookkeeping.
 
-    def __init__(self, n_joints: int, teleport_distance: float, teleport_accept: int) -> None:
+    The per-frame cost is a handful of numpy reductions over the (J, 4) rotations (squared
+    norms, the dot with the previous frame) and Python arithmetic on the root; the exact
+    per-joint tests run only when a reduction says a frame may be faulty.
+    """
+
+    def __init__(self, n_joints: int, teleport_distance: float, teleport_accept: int,
+                 room: np.ndarray | None = None) -> None:
+        """``room``: the local room polygon (K, 2) m; None = no room check (far roots still)."""
         self.n_joints = n_joints
         self.teleport_distance = float(teleport_distance)
         self.teleport_accept = int(teleport_accept)
+        self.room = None if room is None else np.asarray(room, float)[:, :2]
+        self._last_rots = np.empty((n_joints, 4))
         self.reset()
 
     def reset(self) -> None:
         """Forget the stream (a new one starts)."""
-        self._last_root: np.ndarray | None = None
-        self._candidate: np.ndarray | None = None
+        self._last_root: tuple[float, float, float] | None = None
+        self._have_rots = False
+        self._last_n2 = np.ones(self.n_joints)
+        self._candidate: tuple[float, float, float] | None = None
         self._count = 0
+        # signed distance (m) of an anchor point to the room: distance is 1-Lipschitz, so a root
+        # within (ROOM_MARGIN_M - sd) of the anchor is inside the margin without a computation
+        self._anchor: tuple[float, float, float] | None = None
 
     def check(self, frame: Any) -> Verdict:
         """The fault of ``frame`` (a Frame or None), updating the teleport state."""
@@ -59,26 +91,80 @@ class StreamGuard:
         root, rots = np.asarray(frame.root_pos, float), np.asarray(frame.rotations, float)
         if root.shape != (3,) or rots.shape != (self.n_joints, 4):
             return Verdict("bad_shape")
-        if not (np.isfinite(root).all() and np.isfinite(rots).all()):
-            return Verdict("nan_input")
-        if np.any(np.abs(np.linalg.norm(rots, axis=1) - 1.0) > QUAT_NORM_TOL):
-            return Verdict("bad_quaternion")
+        x, y, z = root.tolist()
+        n2 = np.einsum("ij,ij->i", rots, rots)  # NaN / inf anywhere in rots reaches n2
+        lo, hi = float(n2.min()), float(n2.max())
+        root_ok = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+        if not (root_ok and _N2_LO <= lo and hi <= _N2_HI):
+            if not (root_ok and np.isfinite(rots).all()):
+                return Verdict("nan_input")
+            return Verdict("bad_quaternion")  # |1 - |q|| > QUAT_NORM_TOL
+        if max(abs(x), abs(y), abs(z)) > FAR_ROOT_M:
+            return Verdict("far_root")
+        outside = self.room is not None and self._outside_room(x, y)
         restart = False
         last = self._last_root
-        if last is not None and np.linalg.norm(root - last) > self.teleport_distance:
+        if last is not None and _dist(x, y, z, last) > self.teleport_distance:
             cand = self._candidate
-            if cand is not None and np.linalg.norm(root - cand) <= self.teleport_distance:
+            if cand is not None and _dist(x, y, z, cand) <= self.teleport_distance:
                 self._count += 1
             else:
                 self._count = 1
-            self._candidate = root.copy()
+            self._candidate = (x, y, z)
             if self._count < self.teleport_accept:
                 return Verdict("teleport")
             restart = True  # the stream really moved: accept it
+        if outside:  # held however long it stays (a confirmed jump out is not accepted)
+            return Verdict("outside_room")
         self._candidate = None
         self._count = 0
-        self._last_root = root.copy()
-        return Verdict(None, restart)
+        self._last_root = (x, y, z)
+        events: tuple[str, ...] = ()
+        if self._have_rots and not restart:
+            # a turn of theta between unit quaternions q, p: |<q, p>| = cos(theta / 2); norms
+            # are within QUAT_NORM_TOL of 1, so min |<q, p>| >= cos * (1 + tol)^2 rules out a
+            # flip without normalising; otherwise the exact per-joint test
+            dots = np.abs(np.einsum("ij,ij->i", rots, self._last_rots))
+            if float(dots.min()) < _FLIP_COS * _N2_HI and np.any(
+                    dots * dots < _FLIP_COS ** 2 * n2 * self._last_n2):
+                events = ("flip",)
+        np.copyto(self._last_rots, rots)
+        self._last_n2 = n2
+        self._have_rots = True
+        return Verdict(None, restart, events)
+
+    def _outside_room(self, x: float, y: float) -> bool:
+        """Whether the root (x, y) m is more than ROOM_MARGIN_M outside the local room."""
+        a = self._anchor
+        if a is not None and a[2] + math.hypot(x - a[0], y - a[1]) <= ROOM_MARGIN_M:
+            return False
+        sd = float(polygon_signed_distance(np.array([[x, y]]), self.room)[0])
+        self._anchor = (x, y, sd)
+        return sd > ROOM_MARGIN_M
+
+
+_N2_LO, _N2_HI = (1.0 - QUAT_NORM_TOL) ** 2, (1.0 + QUAT_NORM_TOL) ** 2  # |q|^2 bounds
+
+
+def _dist(x: float, y: float, z: float, p: tuple[float, float, float]) -> float:
+    """Euclidean distance (m) from (x, y, z) to p."""
+    return math.sqrt((x - p[0]) ** 2 + (y - p[1]) ** 2 + (z - p[2]) ** 2)
+
+
+def check_dt(dt: float | None, fps: float) -> tuple[float, tuple[str, ...]]:
+    """The frame step (s) to use and its flags: ``dt`` if finite and > 0, else 1 / ``fps``
+    flagged "bad_dt" (a negative step made a 0.55 m jump; the stream keeps running)."""
+    if dt is None:
+        return 1.0 / fps, ()
+    if isinstance(dt, bool):  # True is no frame step of 1 s
+        return 1.0 / fps, ("bad_dt",)
+    try:
+        v = float(dt)
+    except (TypeError, ValueError):
+        return 1.0 / fps, ("bad_dt",)
+    if math.isfinite(v) and v > 0.0:
+        return v, ()
+    return 1.0 / fps, ("bad_dt",)
 
 
 def held_pose(fault: str, last_good: Any, n_joints: int) -> HeldPose:
