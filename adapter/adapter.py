@@ -155,6 +155,12 @@ class Adapter:
         # room, and a held frame would leave the kernels cold
         self._adapt(Frame(np.zeros(3), rest), 1.0 / self.config.fps, time.perf_counter())
         mats_to_quats(self.ws.Rl, np.empty((J, 4)))
+        self.local_scene.warm_up()  # the distance and map kernels the rest pose did not need
+        self.remote_scene.warm_up()
+        p = np.zeros((1, 3))
+        for m in (self.mapping.floor, *self.mapping.objects.values()):
+            m.map(p)
+            m.jacobian(p)
 
     # ------------------------------------------------------------------ API
     def run(self, motion: Motion, return_diagnostics: bool = False

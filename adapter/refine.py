@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from adapter.config import AdapterConfig
+from adapter.distances import tip_depths_into
 from adapter.kinematics import KinematicModel, mat_to_quat_into
 from adapter.stages import LIMB_NAMES, Workspace
 from adapter.targets import SceneDistances, signed_distances
@@ -48,6 +49,18 @@ def tip_depths(tips: np.ndarray, objects: list[Any], tops: np.ndarray, floor_z: 
     sd = signed_distances([objects[k] for k in live], tips)
     below_top = np.minimum(tops[live][None, :] - tips[:, 2:3], -sd)
     return np.maximum(depth, np.max(np.where(sd < 0, below_top, -np.inf), axis=1))
+
+
+def scene_tip_depths(scene: SceneDistances, tips: np.ndarray) -> np.ndarray:
+    """``tip_depths`` of tips (M, 3) in a scene's objects, m: in one compiled call when the scene's
+    geoms compile (objects whose box holds no tip are skipped per tip, so far clutter costs one
+    box test), else by ``tip_depths`` with the same box culling."""
+    if scene.geoms is None:
+        return tip_depths(tips, scene.objects, scene.tops, scene.floor_z, scene.aabbs)
+    out = np.empty(tips.shape[0])
+    tip_depths_into(np.ascontiguousarray(tips, dtype=float), scene.geoms, scene.aabbs, scene.tops,
+                    scene.floor_z, out)
+    return out
 
 
 def soft_lift(depth: np.ndarray, width: float) -> np.ndarray:
@@ -119,12 +132,12 @@ def refine_tips(cfg: AdapterConfig, parents: np.ndarray, effectors: np.ndarray, 
     """
     pos, Rw = ws.pos, ws.Rw
     tip_pos = tips.world(pos, Rw)
-    depth = tip_depths(tip_pos, remote.objects, remote.tops, remote.floor_z, remote.aabbs)
+    depth = scene_tip_depths(remote, tip_pos)
     if not np.any(depth > cfg.refine_eps):
         return False
     if cfg.refine_mode == "excess":
         tips_u = tips.world(ws.pos_user, ws.Rw_user)
-        du = tip_depths(tips_u, local.objects, local.tops, local.floor_z, local.aabbs)
+        du = scene_tip_depths(local, tips_u)
         depth = depth - np.maximum(du, 0.0)
     depth = soft_lift(depth, cfg.refine_soft)
     changed = False

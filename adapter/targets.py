@@ -13,6 +13,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from adapter.distances import (
+    CompiledObject,
+    closest_into,
+    compile_geoms,
+    objects_sd_into,
+    tip_depths_into,
+)
+
 _Z = np.array([0.0, 0.0, 1.0])
 CULL_MIN_OBJECTS = 8  # below this many objects one batched query beats culling
 CULL_TOL_M = 1e-9  # bounds within this of the best distance are queried (rounding)
@@ -85,23 +93,48 @@ def signed_distances(objects: list[Any], P: np.ndarray) -> np.ndarray:
 class SceneDistances:
     """Signed distances (M, n) of points to a scene's objects ``names``, in that order.
 
-    Uses the scene's one-call ``signed_distance`` (all objects at once) when its object order is
-    ``names``, else one call per object. ``aabbs`` (n, 2, 3) are the objects' world bounds,
-    ``tops`` (n,) their top heights (m) and ``floor_z`` the scene's floor height (m).
+    When every object is made of primitive geoms, the queries run in the compiled kernels of
+    ``adapter.distances`` and ``objects`` are their fast views (``CompiledObject``, the same
+    interface and attributes); otherwise the scene's one-call ``signed_distance`` (all objects
+    at once) when its object order is ``names``, else one call per object. ``aabbs`` (n, 2, 3)
+    are the objects' world bounds, ``tops`` (n,) their top heights (m) and ``floor_z`` the
+    scene's floor height (m).
     """
 
     def __init__(self, scene: Any, names: tuple[str, ...]) -> None:
-        self.objects = [scene.objects[n] for n in names]
-        self.tops = np.array([o.top_z for o in self.objects], dtype=float)
+        sources = [scene.objects[n] for n in names]
+        self.tops = np.array([o.top_z for o in sources], dtype=float)
         self.floor_z = float(getattr(scene, "floor_z", 0.0))
         self._whole = (tuple(getattr(scene, "object_names", ())) == tuple(names)
                        and hasattr(scene, "signed_distance") and len(names) > 0)
         self._scene = scene
         unbounded = np.array([[-np.inf] * 3, [np.inf] * 3])
         self.aabbs = np.array([np.asarray(getattr(o, "aabb", unbounded), float)
-                               for o in self.objects]).reshape(-1, 2, 3)
+                               for o in sources]).reshape(-1, 2, 3)
+        geoms = compile_geoms(sources) if sources else None
+        #: the compiled geoms (``adapter.distances.CompiledGeoms`` as a tuple) or None
+        self.geoms: tuple | None = None if geoms is None else tuple(geoms)
+        self.objects: list[Any] = (sources if geoms is None else
+                                   [CompiledObject(o, geoms, k) for k, o in enumerate(sources)])
+        self._all = np.arange(len(sources), dtype=np.int64)
+
+    def warm_up(self) -> None:
+        """Load (or compile) every kernel of the compiled path now, not in a stream's first frame
+        (one query of one point each; nothing is kept)."""
+        if self.geoms is None:
+            return
+        p = np.zeros((1, 3))
+        self(p)
+        self.closest(p)
+        self.objects[0].forward_normals(p, self.objects[0].signed_distance(p), 1e-5)
+        tip_depths_into(p, self.geoms, self.aabbs, self.tops, self.floor_z, np.empty(1))
 
     def __call__(self, P: np.ndarray) -> np.ndarray:
+        if self.geoms is not None:
+            P = np.ascontiguousarray(P, dtype=float).reshape(-1, 3)
+            out = np.empty((P.shape[0], len(self.objects)))
+            objects_sd_into(P, self.geoms, self._all, out)
+            return out
         if self._whole:
             return np.asarray(self._scene.signed_distance(P), dtype=float)
         return signed_distances(self.objects, P)
@@ -125,6 +158,10 @@ class SceneDistances:
         Objects whose bounds are farther from every point than the best signed distance of a
         nearer object are never queried (beyond the paper: cost independent of far clutter).
         """
+        if self.geoms is not None:
+            P = np.ascontiguousarray(P, dtype=float)
+            sd = np.empty(P.shape[0])
+            return int(closest_into(P, self.geoms, self.aabbs, CULL_TOL_M, sd)), sd
         n = len(self.objects)
         if n <= CULL_MIN_OBJECTS:
             sd = self(P)
@@ -145,7 +182,14 @@ def closest_object(sd: np.ndarray) -> int:
 
 
 def surface_normals(obj: Any, P: np.ndarray, d: np.ndarray, h: float = 1e-5) -> np.ndarray:
-    """Unit outward normals (M, 3) of obj's signed distance field at P (forward differences)."""
+    """Unit outward normals (M, 3) of obj's signed distance field at P (forward differences).
+
+    ``obj.forward_normals`` (a compiled object of ``adapter.distances``) does the same in one
+    call, when the object has it.
+    """
+    fast = getattr(obj, "forward_normals", None)
+    if fast is not None:
+        return fast(P, d, h)
     M = P.shape[0]
     Q = np.repeat(P, 3, axis=0)
     Q[np.arange(3 * M), np.tile(np.arange(3), M)] += h

@@ -8,8 +8,10 @@ remote space, ``P`` query points (M, 3), ``d`` the mapping's dimension (2 for th
 A ``dim=2`` map uses only the (x, y) of its control points (heights zeroed, paper Sec. 4) and
 keeps the query height: out_z = p_z, so its Jacobian has a unit (z, z) entry.
 
-Fitting happens once, at construction; evaluation is one distance computation to the N control
-points plus one matrix product, nothing is rebuilt per call.
+Fitting happens once, at construction; evaluation is one compiled pass over the N control
+points per query point (``_tps_map_into``, ``_tps_jacobian_into``: numba, the same sums as the
+numpy formulas in ``TPSMap``'s docstrings, without the (M, N, d) temporaries), nothing is rebuilt
+per call.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from adapter.errors import MappingError
 
@@ -147,7 +150,6 @@ class TPSMap:
         self.weights = np.ascontiguousarray(W[:n])  # (N, d) kernel weights w_i
         self.offset = W[n].copy()  # (d,) a_0
         self.linear = np.ascontiguousarray(W[n + 1 :])  # (d, d): f_lin(p) = p @ linear
-        self._point_weights = self.weights * (1.0 if kernel == "r" else 0.5)
 
     @property
     def n_control(self) -> int:
@@ -160,52 +162,86 @@ class TPSMap:
         pos = r2 > 0.0
         return 0.5 * r2 * np.log(np.where(pos, r2, 1.0))
 
-    def _dphi_over_r(self, r2: np.ndarray) -> np.ndarray:
-        """phi'(r) / r, so that grad_p phi(|p - s|) = (phi'(r) / r) (p - s); 0 at r = 0."""
-        pos = r2 > 0.0
-        safe = np.where(pos, r2, 1.0)
-        if self.kernel == "r":
-            return np.where(pos, 1.0 / np.sqrt(safe), 0.0)
-        return np.where(pos, np.log(safe) + 1.0, 0.0)
-
     def map(self, P: npt.ArrayLike) -> np.ndarray:
-        """Mapped points (M, 3); a 2-D map keeps the query height."""
+        """Mapped points (..., 3); a 2-D map keeps the query height."""
         P = np.asarray(P, dtype=float)
-        d = self.dim
-        X = P[..., :d]
-        D = X[..., None, :] - self.source  # (M, N, d)
-        phi = self._phi(np.einsum("...nd,...nd->...n", D, D))
-        out = np.empty(P.shape)
-        out[..., :d] = phi @ self.weights + X @ self.linear + self.offset
-        if d == 2:
-            out[..., 2] = P[..., 2]
-        return out
+        flat = np.ascontiguousarray(P.reshape(-1, P.shape[-1]))
+        out = np.empty(flat.shape)
+        _tps_map_into(flat, self.source, self.weights, self.linear, self.offset,
+                      self.kernel == "r", out)
+        return out.reshape(P.shape)
 
     def map_point(self, p: npt.ArrayLike) -> np.ndarray:
-        """One point (3,) -> (3,): ``map`` without the batch axis, in fewer numpy calls."""
-        out = np.array(p, dtype=float)
-        x = out[: self.dim]
-        D = self.source - x
-        r2 = np.einsum("nd,nd->n", D, D)
-        if self.kernel == "r":
-            phi = np.sqrt(r2)
-        else:
-            r2[r2 == 0.0] = 1.0  # phi(0) = 0: 1 * ln 1
-            phi = r2 * np.log(r2)  # = 2 phi; halved in the weights
-        out[: self.dim] = phi @ self._point_weights + x @ self.linear + self.offset
-        return out
+        """One point (3,) -> (3,): ``map`` without the batch axis."""
+        return self.map(np.asarray(p, dtype=float).reshape(1, 3))[0]
 
     def jacobian(self, P: npt.ArrayLike) -> np.ndarray:
-        """Analytic Jacobians (M, 3, 3): sum_i w_i (phi'(r_i)/r_i) (p - s_i)^T + A^T."""
+        """Analytic Jacobians (..., 3, 3): sum_i w_i (phi'(r_i)/r_i) (p - s_i)^T + A^T."""
         P = np.asarray(P, dtype=float)
-        d = self.dim
-        D = P[..., None, :d] - self.source  # (M, N, d)
-        g = self._dphi_over_r(np.einsum("...nd,...nd->...n", D, D))[..., None] * D
-        J = np.zeros(P.shape[:-1] + (3, 3))
-        J[..., :d, :d] = np.einsum("...nb,na->...ab", g, self.weights) + self.linear.T
-        if d == 2:
-            J[..., 2, 2] = 1.0
-        return J
+        flat = np.ascontiguousarray(P.reshape(-1, P.shape[-1]))
+        J = np.empty((flat.shape[0], 3, 3))
+        _tps_jacobian_into(flat, self.source, self.weights, self.linear, self.kernel == "r", J)
+        return J.reshape(P.shape[:-1] + (3, 3))
+
+
+@njit(cache=True, inline="always")
+def _sq_dist(X, m, S, i):
+    r2 = 0.0
+    for b in range(S.shape[1]):
+        t = X[m, b] - S[i, b]
+        r2 += t * t
+    return r2
+
+
+@njit(cache=True)
+def _tps_map_into(X, S, W, A, a0, kernel_r, out):
+    """out (M, 3) = sum_i w_i phi(|x - s_i|) + x A + a0 on the first d = S.shape[1] coordinates of
+    X (M, 3); the others copied (a 2-D map keeps the height). phi(r) = r (``kernel_r``) or
+    r^2 ln r (0 at r = 0), from the squared distance: 0.5 r2 ln r2."""
+    d = S.shape[1]
+    for m in range(X.shape[0]):
+        for a in range(d):
+            out[m, a] = 0.0
+        for i in range(S.shape[0]):
+            r2 = _sq_dist(X, m, S, i)
+            if kernel_r:
+                phi = np.sqrt(r2)
+            else:
+                phi = 0.5 * r2 * np.log(r2) if r2 > 0.0 else 0.0
+            for a in range(d):
+                out[m, a] += phi * W[i, a]
+        for a in range(d):
+            lin = 0.0
+            for b in range(d):
+                lin += X[m, b] * A[b, a]
+            out[m, a] = out[m, a] + lin + a0[a]
+        for a in range(d, X.shape[1]):
+            out[m, a] = X[m, a]
+
+
+@njit(cache=True)
+def _tps_jacobian_into(X, S, W, A, kernel_r, J):
+    """J (M, 3, 3): d out_a / d x_b = sum_i w_ia (phi'(r_i)/r_i) (x - s_i)_b + A_ba on the first d
+    coordinates, the identity on the others (phi'(r)/r = 1/r or ln r2 + 1, 0 at r = 0)."""
+    d = S.shape[1]
+    for m in range(X.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                J[m, a, b] = 0.0
+        for i in range(S.shape[0]):
+            r2 = _sq_dist(X, m, S, i)
+            if r2 > 0.0:
+                g = 1.0 / np.sqrt(r2) if kernel_r else np.log(r2) + 1.0
+            else:
+                g = 0.0
+            for a in range(d):
+                for b in range(d):
+                    J[m, a, b] += W[i, a] * (g * (X[m, b] - S[i, b]))
+        for a in range(d):
+            for b in range(d):
+                J[m, a, b] += A[b, a]
+        for a in range(d, 3):
+            J[m, a, a] = 1.0
 
 
 class AffineMap:

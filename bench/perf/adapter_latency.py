@@ -3,7 +3,8 @@
 ``run_perf(motion, pair)`` adapts the clip frame by frame (after a warm-up that also triggers the
 numba compilation/cache load) and returns a dict of timings in milliseconds. The lower bound is
 measured in the same run on the same frames: user FK, the F_P and F_O mappings of the key joints
-and the signed distances the adapter needs (local body points, remote tips), with no
+and the signed distances the adapter needs (local body points, remote tips; one call per scene
+through the adapter's own ``SceneDistances``, compiled where the geoms are primitives), with no
 optimisation: what any implementation of Sections 5-8 has to pay per frame with these mappings
 and scenes. ``avatar-bench perf`` prints the table.
 """
@@ -20,7 +21,6 @@ from adapter.config import AdapterConfig
 from adapter.kinematics import fk_into, quats_to_mats
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion
-from adapter.targets import signed_distances
 
 
 def _lower_bound_ms(ad: Adapter, motion: Motion, frames: np.ndarray) -> np.ndarray:
@@ -38,10 +38,10 @@ def _lower_bound_ms(ad: Adapter, motion: Motion, frames: np.ndarray) -> np.ndarr
         pts = np.vstack([key, key[:1]])
         ad.mapping.floor.map(pts)
         if names:
-            sd = signed_distances(ad.local_scene.objects, pos[ad.body])
+            sd = ad.local_scene(pos[ad.body])
             c = int(np.argmin(sd.min(axis=0)))
             ad.mapping.objects[names[c]].map(key)
-            signed_distances(ad.remote_scene.objects, pos[ad.tips.owner])
+            ad.remote_scene(pos[ad.tips.owner])
         out[k] = 1e3 * (time.perf_counter() - t0)
     return out
 
