@@ -117,8 +117,9 @@ def _bone_radii(skel: Skeleton, roles: Roles, shape: BodyShape) -> dict[int, flo
     r: dict[int, float] = {}
     spine = list(roles.spine)
     top = spine[-1]
-    for k, j in enumerate(_chain_between(skel, roles.root, top)):
-        r[j] = shape.abdomen if k == 0 else shape.chest
+    first = _first_spine_bone(skel, roles, shape)
+    for j in _chain_between(skel, roles.root, top):
+        r[j] = shape.abdomen if j == first else shape.chest
     for j in _chain_between(skel, top, roles.neck):
         r[j] = shape.upper_chest
     for j in _chain_between(skel, roles.neck, roles.head):
@@ -137,6 +138,38 @@ def _bone_radii(skel: Skeleton, roles: Roles, shape: BodyShape) -> dict[int, flo
         for j in _chain_between(skel, roles.knee[side], roles.foot[side]):
             r[j] = shape.shin
     return r
+
+
+def _first_spine_bone(skel: Skeleton, roles: Roles, shape: BodyShape) -> int | None:
+    """End joint of the first spine bone above the root that has a length (the abdomen): a
+    zero-length first joint (MotionBuilder's ``LowerBack`` at the ``Hips``) gets no capsule, so
+    the bone after it is the abdomen, of the pelvis, as the Daz ``hip -> abdomen`` bone is."""
+    for j in _chain_between(skel, roles.root, roles.spine[-1]):
+        if np.linalg.norm(skel.offsets[j]) >= shape.min_bone:
+            return j
+    return None
+
+
+def _pelvis_bodies(skel: Skeleton, roles: Roles, shape: BodyShape) -> set[int]:
+    """Joints whose bodies' geoms are the root key joint's (the pelvis): the bodies the bones
+    root -> femur heads and the first spine bone with a length start from."""
+    bones = {j for s in (0, 1) for j in _chain_between(skel, roles.root, roles.hip[s])}
+    first = _first_spine_bone(skel, roles, shape)
+    if first is not None:
+        bones.add(first)
+    return {int(skel.parents[j]) for j in bones}
+
+
+def pelvis_bones(skel: Skeleton, roles: Roles, shape: BodyShape) -> list[int]:
+    """End joints of the bones whose capsules are the probe's pelvis (root key joint) geoms:
+    the bones starting at a pelvis body (:func:`_pelvis_bodies`) that get a capsule (radius and
+    at least ``shape.min_bone`` long). A zero-length bone (MotionBuilder's ``LowerBack``,
+    ``LHipJoint``) has no geom, so the pelvis is what the probe measures; bench.spaces.fit_scene
+    seats the same volume."""
+    bodies = _pelvis_bodies(skel, roles, shape)
+    return [j for j in _bone_radii(skel, roles, shape)
+            if int(skel.parents[j]) in bodies
+            and np.linalg.norm(skel.offsets[j]) >= shape.min_bone]
 
 
 def _yaw_quat(v: np.ndarray) -> list[float]:
@@ -242,11 +275,7 @@ def build_avatar_model(scene: Any, skeleton: Skeleton, roles: Roles,
         raise BenchError(f"{where}: body names starting with {AVATAR_PREFIX!r} are reserved")
     skel = skeleton
     radii = _bone_radii(skel, roles, shape)
-    pelvis_bones = {j for s in (0, 1) for j in _chain_between(skel, roles.root, roles.hip[s])}
-    first_spine = _chain_between(skel, roles.root, roles.spine[-1])[:1]
-    key_bodies: dict[int, int] = {}  # joint whose body's geoms belong to a key joint
-    for j in pelvis_bones | set(first_spine):
-        key_bodies[int(skel.parents[j])] = 0
+    key_bodies: dict[int, int] = dict.fromkeys(_pelvis_bodies(skel, roles, shape), 0)
     for side in (0, 1):
         key_bodies[roles.hand[side]] = 1 + side
         key_bodies[roles.foot[side]] = 3 + side

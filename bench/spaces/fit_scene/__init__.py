@@ -8,7 +8,11 @@ sustained contacts and builds a local room in which they are real and the motion
   stances;
 - a hand held still at surface height (0.45-1.3 m), away from the body -> a table top under it;
 - the pelvis low and static (sitting) -> a chair whose seat top is ``volume_gap`` below the
-  pelvis's body volume (the probe's pelvis capsules, bench.probe.avatar_model BodyShape);
+  pelvis's body volume (exactly the probe's pelvis capsules, bench.probe.avatar_model
+  ``pelvis_bones``; zero-length bones have none); the sit lasts as long as the pelvis stays
+  within the evaluation's 2 cm of the seat, and the cells it rests on are never lowered (the
+  pelvis and thighs may sink into them landing and rising: the user's own penetration);
+- a foot still above the floor with its ankle at knee height is a mis-solved leg, not a stance;
 - a walk or run over >= 1.5 m -> two obstacle boxes either side of the middle of the root path at
   ``clearance`` (horizontal distance from the pelvis path to the box, the corridor of Fig. 13).
 

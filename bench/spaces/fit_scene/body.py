@@ -9,7 +9,7 @@ import numpy as np
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion, end_site_positions, fk
 from bench.clips.signals import runs, smoothed_speed
-from bench.probe.avatar_model import BodyShape, _bone_radii, _foot_geoms, _hand_tip
+from bench.probe.avatar_model import BodyShape, _bone_radii, _foot_geoms, _hand_tip, pelvis_bones
 from bench.spaces.fit_scene.model import FitConfig
 
 
@@ -49,6 +49,8 @@ class _Body:
         rad = [np.zeros(sk.n_joints), np.zeros(len(ends))]
         owner: list[np.ndarray] = [np.full(sk.n_joints + len(ends), -1)]  # bone end joint
         for j, rj in radii.items():
+            if np.linalg.norm(sk.offsets[j]) < shape.min_bone:
+                continue  # the probe gives a zero-length bone no capsule (LowerBack, LHipJoint)
             n = max(2, int(np.ceil(np.linalg.norm(sk.offsets[j]) / (0.5 * rj))) + 1)
             t = np.linspace(0.0, 1.0, n)
             a, b = pos[:, int(sk.parents[j])], pos[:, j]
@@ -79,11 +81,13 @@ class _Body:
         self.points = np.concatenate(pts, axis=1)
         self.radius = np.concatenate(rad)
         own = np.concatenate(owner)
-        # volume points of the probe's key bodies: the pelvis (root -> hip joints and the first
-        # spine bone) and each hand with its forearm
-        pelvis = [j for s in (0, 1) for j in _chain(sk, r.root, r.hip[s])]
-        pelvis.append(_chain(sk, r.root, r.spine[-1])[0])
-        self.pelvis_idx = np.flatnonzero(np.isin(own, pelvis))
+        # volume points of the probe's key bodies: the pelvis (exactly the probe's root key
+        # geoms: root -> hip joints and the first spine bone, zero-length bones excluded) and
+        # each hand with its forearm
+        self.pelvis_idx = np.flatnonzero(np.isin(own, pelvis_bones(sk, r, shape)))
+        # what sits: the pelvis and the thighs (they sink into a seat together)
+        self.seated_idx = np.flatnonzero(np.isin(own, pelvis_bones(sk, r, shape)) | np.isin(
+            own, [j for s in (0, 1) for j in _chain(sk, r.hip[s], r.knee[s])]))
         self.hand_idx = [np.flatnonzero((own == -2 - s) | np.isin(own, _chain(sk, r.elbow[s],
                                                                               r.hand[s])))
                          for s in (0, 1)]

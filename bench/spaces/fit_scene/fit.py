@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from bench.spaces.fit_scene.shapes import (
     _table_legs,
 )
 from bench.spaces.fit_scene.writer import write_pair
+from metrics import CONTACT_DIST_M
 
 
 def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
@@ -56,6 +58,15 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
     contacts: list[Contact] = []
     for s, a, b, h, xy in stances:
         if h - level > cfg.raised_min:
+            # a foot that carries weight has its ankle well below its knee; one at knee height
+            # is a mis-solved leg (75_20's flipped feet while seated) or a kneel, not a stance
+            drop = np.median(body.pos[a:b + 1, r.knee[s], 2] - body.pos[a:b + 1, r.foot[s], 2])
+            shin = float(np.linalg.norm(motion.skeleton.offsets[r.foot[s]]))
+            if drop < 0.5 * shin:
+                notes.append(f"{('left', 'right')[s]} foot still {h - level:.2f} m up, frames "
+                             f"{a}-{b}, ankle {drop:+.2f} m below the knee: not a stance, "
+                             "no surface fitted")
+                continue
             contacts.append(Contact("foot", ("lfoot", "rfoot")[s], a, b, h - floor, xy))
     # hands at rest on a surface
     for s in (0, 1):
@@ -159,7 +170,18 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                     c = g.pos[:2] + np.array([sx, sy]) * (g.half[:2] - 0.025)
                     obj.geoms.append(BoxGeom(f"leg{k}", np.array([c[0], c[1], z_under / 2]),
                                              np.array([0.02, 0.02, z_under / 2])))
-            if okind in ("chair", "box") and _cushion(obj, body, pts, cfg):
+            rest = sinking = None
+            if okind == "chair":
+                # the pelvis rests on the seat over the steady frames; it is on it as long as it
+                # stays within the contact distance (landing and rising, tilting lower than
+                # while seated): those frames are the sit too, and the pelvis and thighs may sink
+                # into their own seat there (not a collision; the user's penetration metric
+                # counts it)
+                rest = (contact_frames(group), body.pelvis_idx)
+                group = [_on_seat(c, obj, body) for c in group]
+                sinking = np.zeros(body.points.shape[:2], bool)
+                sinking[np.ix_(contact_frames(group), body.seated_idx)] = True
+            if okind in ("chair", "box") and _cushion(obj, body, pts, cfg, rest=rest):
                 low = min(float(g.pos[2] + g.half[2]) for g in obj.geoms[:9])
                 notes.append(f"{name}: top cells lowered under the body coming down onto "
                              f"them (lowest {low:.2f} m)")
@@ -168,7 +190,8 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
                 notes.append(f"{name}: could not clear the body from it, skipped")
                 counters[okind] -= 1
                 continue
-            if not _resolve(obj, body, pts, cfg):  # contact frames too (limbs beside the contact)
+            # contact frames too (limbs beside the contact)
+            if not _resolve(obj, body, pts, cfg, points_ok=sinking):
                 notes.append(f"{name}: body inside it during its contact, skipped")
                 counters[okind] -= 1
                 continue
@@ -187,6 +210,26 @@ def fit_scene(motion: Motion, config: FitConfig | None = None) -> FitResult:
         else:
             notes.append("no room for walking obstacles beside the path")
     return FitResult(grounded, -floor, out_contacts, objects, clearance, notes, ~body.skip)
+
+
+def _on_seat(c: Contact, obj: FittedObject, body: _Body) -> Contact:
+    """The seat contact ``c`` grown over the adjacent frames in which the pelvis volume is still
+    within CONTACT_DIST_M of the seat ``obj`` (the evaluation's contact: it sits on it)."""
+    idx = body.pelvis_idx
+    F = len(body.pos)
+
+    def on(t: int) -> bool:
+        if body.skip[t]:
+            return False
+        d = obj.signed_distance(body.points[t, idx]) - body.radius[idx]
+        return bool(d.min() < CONTACT_DIST_M)
+
+    a, b = c.start, c.end
+    while a > 0 and on(a - 1):
+        a -= 1
+    while b < F - 1 and on(b + 1):
+        b += 1
+    return replace(c, start=a, end=b)
 
 
 def fit_clip(path: str | Path, out_local: str | Path, config: FitConfig | None = None,

@@ -7,6 +7,7 @@ import numpy as np
 
 from bench.spaces.fit_scene.body import _Body
 from bench.spaces.fit_scene.model import BoxGeom, FitConfig, FittedObject
+from metrics import CONTACT_DIST_M
 
 
 def _frame_of(points_xy: np.ndarray, fallback: np.ndarray) -> float:
@@ -33,17 +34,21 @@ def _rect(points_xy: np.ndarray, yaw: float, margin: float, min_size: float = 0.
 
 
 def _resolve(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig,
-             frames_ok: np.ndarray | None = None, max_iter: int = 60) -> bool:
+             frames_ok: np.ndarray | None = None, max_iter: int = 60,
+             points_ok: np.ndarray | None = None) -> bool:
     """Shrink the object's geoms face by face until no body point is deeper than the tolerance.
 
     ``keep`` (K, 2) world xy contact points stay at least 1 cm inside the top geom's footprint.
     Points in ``frames_ok`` (bool over frames) are not checked (not needed for contact frames,
-    whose points lie above the surface by construction). Returns False if it could not.
+    whose points lie above the surface by construction), nor those of ``points_ok`` (F, N) bool
+    (a seated pelvis sinking into its own seat). Returns False if it could not.
     """
     skip = body.skip if frames_ok is None else (body.skip | frames_ok)
-    P = body.points[~skip]
-    rad = np.broadcast_to(body.radius, P.shape[:2]).reshape(-1)
-    P = P.reshape(-1, 3)
+    use = np.broadcast_to(~skip[:, None], body.points.shape[:2])
+    if points_ok is not None:
+        use = use & ~points_ok
+    P = body.points[use]
+    rad = np.broadcast_to(body.radius, body.points.shape[:2])[use]
     bb = np.stack([P.min(axis=0), P.max(axis=0)])
     R = obj.rot()
     keep_l = (np.concatenate([keep, np.zeros((len(keep), 1))], axis=1)
@@ -98,13 +103,15 @@ def _resolve(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig,
 
 
 def _cushion(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig, n: int = 3,
-             max_drop: float = 0.08) -> bool:
+             max_drop: float = 0.08, rest: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
     """Split a chair's seat (geom 0) into n x n cells, each lowered under the body volume that
-    comes down onto it from above (sphere centres above the seat top; the pelvis tilting as it
-    gets on and off, a thigh over the front edge), by at most ``max_drop``, leaving it
-    ``cushion_sink`` deep in the cell (as into a cushion, within the probe's 1 cm), so the
-    resting pelvis still touches the seat. The cell under the contact
-    points ``keep`` (K, 2) stays geom 0, named "seat". False if nothing was lowered."""
+    comes down onto it from above (sphere centres above the seat top; a thigh over the front
+    edge, a heel), by at most ``max_drop``, leaving it ``cushion_sink`` deep in the cell (as into
+    a cushion, within the probe's 1 cm). A cell the resting contact volume ``rest`` (frames (F,)
+    bool, body point indices) comes within CONTACT_DIST_M of is never lowered: the key body
+    rests on it (lowering it under a pelvis that tilts lower getting on and off would leave the
+    resting pelvis above the seat, out of contact: 75_17). The cell under the contact points
+    ``keep`` (K, 2) stays geom 0, named "seat". False if nothing was lowered."""
     g = obj.geoms[0]
     R = obj.rot()
     top = g.pos[2] + g.half[2]
@@ -126,6 +133,16 @@ def _cushion(obj: FittedObject, body: _Body, keep: np.ndarray, cfg: FitConfig, n
             bottom = q[..., 2] - np.sqrt(np.maximum(r * r - d2, 0.0))
             low = float(np.where(over, bottom, np.inf).min())
             t = min(top, max(low + cfg.cushion_sink, top - max_drop))
+            if rest is not None:
+                f, idx = rest
+                qr = q[f[~body.skip]][:, idx]
+                rr = r[idx]
+                ex = np.maximum(np.maximum(x0 - qr[..., 0], qr[..., 0] - x1), 0.0)
+                ey = np.maximum(np.maximum(y0 - qr[..., 1], qr[..., 1] - y1), 0.0)
+                e2 = ex * ex + ey * ey
+                gap = np.sqrt(e2 + np.maximum(qr[..., 2] - top, 0.0) ** 2) - rr
+                if qr.size and gap.min() < CONTACT_DIST_M:
+                    t = top  # the key body rests on this cell
             lowered |= t < top - 1e-6
             cells.append(BoxGeom(f"cushion{i}{k}", np.array([(x0 + x1) / 2, (y0 + y1) / 2,
                                                              t - g.half[2]]),

@@ -151,3 +151,29 @@ def test_metrics_are_rate_independent(cmu_dir, clip):
     assert abs(lo["skate_mm"] - hi["skate_mm"]) <= max(0.1 * hi["skate_mm"], 0.6)
     assert abs(lo["skate_ratio"] - hi["skate_ratio"]) <= 0.02
     assert hi["skate_ratio"] < 0.05  # a normal walk barely skates under the whole-sole contact
+
+
+@pytest.mark.parametrize("clip", ["75_17", "75_20"])
+def test_user_keeps_its_own_seat_in_its_fitted_pair(cmu_dir, tmp_path, clip):
+    """A real sit in the scene fitted under it: the user's own labelled seat contact is its
+    geometric contact (the pelvis within 2 cm of the seat), recall and precision ~1, contact
+    error well under 2 cm. 75_17's pelvis tilts 4 cm lower landing than seated (the seat's
+    cells used to be lowered under it, leaving the seated pelvis 2.8 cm above: recall 0.00);
+    75_20's MotionBuilder skeleton has a zero-length LowerBack (the fit used to seat a phantom
+    0.12 m sphere there, 4.5 cm below the probe's pelvis) and mis-solved legs that float
+    0.30 m up while seated (a box used to be fitted under them: 5 cm penetration)."""
+    from bench.pipeline import adapt_clip, load_clip
+    from bench.studies.corpus import fitted_pair
+
+    pair, fitted, _ = fitted_pair(load_clip(cmu_dir / f"{clip}.bvh"), tmp_path / clip, "always")
+    assert [o for o in pair.local.objects] == ["chair_1"]  # no box under 75_20's floating feet
+    n_seat = sum(1 for r in fitted.labels.contacts if r[0] == "chair_1")
+    assert n_seat >= 25  # ~1 s seated at 30 fps
+    m = adapt_clip(pair, fitted, method="tps").metrics
+    u = m["user"]
+    assert u["contact_frames"] == n_seat
+    assert u["contact_recall"] >= 0.95 and u["contact_precision"] >= 0.8, u
+    assert u["contact_error_mean_m"] < 0.015, u
+    assert u["penetration_furniture_max_m"] <= 0.025 + 1e-6  # sinking into the seat only
+    assert u["locomotion_collision_frames"] == 0
+    assert m["avatar"]["contact_recall"] >= 0.9, m["avatar"]

@@ -21,8 +21,12 @@ def _points(motion):
 
 def _check_fitted(res, pair_dir, clearance=0.35):
     """Judged by the MuJoCo probe (body volume, bench.probe.avatar_model radii): the user is nowhere
-    more than 1 cm inside the fitted furniture, each contact's key body is within 2 cm of its
-    surface (median over the contact); joint centres and End Sites clear it too."""
+    more than 1 cm inside the fitted furniture, except the pelvis and thighs sinking into their
+    own seat while on it (75_17's pelvis tilts 4 cm lower landing and rising than seated, in the
+    same place: no rigid seat is both touched at rest and never entered), at most the seat's
+    2.5 cm half thickness; each contact's key body is within 2 cm of its surface (the
+    evaluation's contact) on >= 90 % of its frames, median < 1.5 cm; joint centres and End Sites
+    clear it too."""
     from adapter.motion.roles import roles_for
     from bench.probe.cache import probe_for
 
@@ -35,16 +39,23 @@ def _check_fitted(res, pair_dir, clearance=0.35):
         d = obj.signed_distance(pts[ok].reshape(-1, 3))
         assert d.min() > -0.01, (name, d.min())
     roles = roles_for(res.motion.skeleton)
-    pr = probe_for(scene, res.motion.skeleton, roles).measure_motion(res.motion)
-    assert pr.furniture_depth[ok].max() <= 0.01, pr.furniture_depth[ok].max()
+    probe = probe_for(scene, res.motion.skeleton, roles)
+    pr = probe.measure_motion(res.motion)
+    depth = pr.depth[:, :, 1:].copy()  # (F, G, objects)
+    seated = (probe.avatar.geom_key == 0) | np.isin(probe.avatar.geom_joint, list(roles.hip))
+    for c in res.contacts:
+        if c.kind == "seat":
+            col = pr.object_names.index(c.obj)
+            sink = depth[c.start:c.end + 1, seated, col]
+            assert sink.max() <= 0.025 + 1e-6, sink.max()
+            depth[c.start:c.end + 1, seated, col] = 0.0
+    assert depth[ok].max() <= 0.01, depth[ok].max()
     for c in res.contacts:
         k = KEY_JOINTS.index(c.joint)
         d = pr.key_dist[c.start:c.end + 1, k, pr.object_names.index(c.obj)]
-        # a seat may rest 3 cm below a pelvis that drops lower getting on and off it (75_17:
-        # the tilting pelvis is 3.4 cm lower for a few frames than while seated, in the same
-        # place, so no rigid seat meets both 1 cm penetration and 2 cm contact)
-        tol = 0.03 if c.kind == "seat" else 0.02
-        assert np.median(d) < tol and d.min() > -0.01, (c.kind, c.joint, np.median(d), d.min())
+        assert np.mean(d < 0.02) >= 0.9 and np.median(d) < 0.015, (c.kind, c.joint, d)
+        if c.kind != "seat":
+            assert d.min() > -0.01, (c.kind, c.joint, d.min())
     obstacles = [n for n in scene.objects if n.startswith("obstacle")]
     root = pos[:, roles.root].copy()
     root[:, 2] = 0.5
