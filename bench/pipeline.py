@@ -273,6 +273,10 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
         "fps": float(motion.fps),
         "adapter_ms_median": float(np.median(timing)),
         "adapter_ms_p99": float(np.percentile(timing, 99)),
+        # the method's own cost: process CPU time per step (wall time on a busy machine also
+        # counts other processes' time slices, bench.methods.runner)
+        "adapter_cpu_ms_median": float(np.median(run.cpu_ms)),
+        "adapter_cpu_ms_p99": float(np.percentile(run.cpu_ms, 99)),
         "method_fault_frames": run.fault_frames,
         "method_faults": run.faults,
         "avatar": ev.summary["avatar"],
@@ -285,6 +289,7 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     add_study_metrics(metrics, motion, avatar, frames, pair, roles, floor)
     per_frame = dict(ev.per_frame)
     per_frame["adapter_ms"] = timing
+    per_frame["adapter_cpu_ms"] = run.cpu_ms
     per_frame["closest_object"] = np.array([d.closest_object or "" for d in frames])
     imp = np.stack([d.importance for d in frames])
     for k, name in enumerate(KEY_JOINTS):

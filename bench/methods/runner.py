@@ -14,7 +14,10 @@ the last good pose (the rest pose at the origin before any, flag ``no_good_frame
 ``held`` and one of ``method_unavailable``, ``method_error``, ``bad_output``,
 ``nonfinite_output``, and the run collects one line per fault kind naming the method, the first
 frame (index in the stream, as frames.csv counts) and how many frames it held. Wall time per
-frame is measured around ``step`` only (the same clock for every method).
+frame is measured around ``step`` only (the same clock for every method), and so is the
+process CPU time (``cpu_ms``): on a shared machine the wall time of a frame also counts the
+time the scheduler gave other processes (a 30-45 ms slice now and then, every few frames under
+load, enough to move a short clip's median 10x), the CPU time only what ``step`` cost.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ class MethodFrame:
     flags: tuple[str, ...] = ()
     time_ms_total: float = 0.0
     diagnostics: dict[str, Any] = field(default_factory=dict)
+    cpu_ms_total: float = 0.0  # process CPU time of the step (ms), descheduled time excluded
 
 
 @dataclass
@@ -62,6 +66,11 @@ class MethodRun:
     @property
     def time_ms(self) -> np.ndarray:
         return np.array([f.time_ms_total for f in self.frames])
+
+    @property
+    def cpu_ms(self) -> np.ndarray:
+        """(F,) process CPU time of each step (ms): the method's own cost per frame."""
+        return np.array([f.cpu_ms_total for f in self.frames])
 
     @property
     def targets_O(self) -> np.ndarray:
@@ -124,14 +133,16 @@ def run_method(method: str, pair: Any, motion: Motion, roles: Any, config: Any =
             rec = _held(last, J, "method_unavailable", 0.0)
             faults.add("method_unavailable", i, unavailable)
         else:
-            t0 = time.perf_counter()
+            frame = motion.frame(i)
+            c0, t0 = time.process_time(), time.perf_counter()
             try:
-                out = obj.step(motion.frame(i))
+                out = obj.step(frame)
                 fault = None
             except Exception as e:  # noqa: BLE001 - held, flagged, the stream goes on
                 out, fault = None, ("method_error", f"step raised {type(e).__name__}: "
                                                    f"{_one_line(e)}")
             ms = 1e3 * (time.perf_counter() - t0)
+            cpu = 1e3 * (time.process_time() - c0)
             rec = None
             if fault is None:
                 rec, fault = _record(out, J, ms)
@@ -140,6 +151,7 @@ def run_method(method: str, pair: Any, motion: Motion, roles: Any, config: Any =
                 rec = _held(last, J, fault[0], ms)
             else:
                 last = rec
+            rec.cpu_ms_total = cpu
         root[i] = rec.root_pos
         rots[i] = rec.rotations
         frames.append(rec)

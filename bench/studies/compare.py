@@ -1,7 +1,8 @@
 """Methods side by side over many runs (the corpus' rows): one summary line per method.
 
 Over the clips a method ran on (status ok): latency as the median over clips of the per-clip
-median and the median of the per-clip p99 (ms per frame, wall time around ``step``), furniture
+median and the median of the per-clip p99 (ms per frame, wall time around ``step``; the same of
+the process CPU time, the method's own cost whatever else the machine runs), furniture
 penetration as the median and the worst clip's maximum (m), locomotion collisions summed
 (frames), contact recall as the mean over clips whose user has contacts, jerk as the median of
 the clips' means (m/s^3), and the frames a method's faults held. The user's own values (same
@@ -20,6 +21,8 @@ SUMMARY_COLUMNS = (
     ("clips", "clips", "{:.0f}"),
     ("latency_ms_median", "latency ms median", "{:.2f}"),
     ("latency_ms_p99", "latency ms p99", "{:.2f}"),
+    ("cpu_ms_median", "CPU ms median", "{:.2f}"),
+    ("cpu_ms_p99", "CPU ms p99", "{:.2f}"),
     ("penetration_median_m", "furniture pen. median (m)", "{:.3f}"),
     ("penetration_worst_m", "furniture pen. worst clip (m)", "{:.3f}"),
     ("collision_frames", "loco. collisions (frames)", "{:.0f}"),
@@ -53,6 +56,10 @@ def _summary(rows: Sequence[dict[str, Any]], side: str) -> dict[str, float]:
         "latency_ms_median": _median(_vals(rows, "adapter_ms_median")) if side == "avatar"
         else math.nan,
         "latency_ms_p99": _median(_vals(rows, "adapter_ms_p99")) if side == "avatar"
+        else math.nan,
+        "cpu_ms_median": _median(_vals(rows, "adapter_cpu_ms_median")) if side == "avatar"
+        else math.nan,
+        "cpu_ms_p99": _median(_vals(rows, "adapter_cpu_ms_p99")) if side == "avatar"
         else math.nan,
         "penetration_median_m": _median(pen),
         "penetration_worst_m": max(pen) if pen else math.nan,

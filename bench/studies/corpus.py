@@ -258,6 +258,8 @@ def metrics_row(metrics: dict[str, Any]) -> dict[str, Any]:
 
     row: dict[str, Any] = {"adapter_ms_median": num(metrics["adapter_ms_median"]),
                            "adapter_ms_p99": num(metrics["adapter_ms_p99"]),
+                           "adapter_cpu_ms_median": num(metrics.get("adapter_cpu_ms_median")),
+                           "adapter_cpu_ms_p99": num(metrics.get("adapter_cpu_ms_p99")),
                            "method_fault_frames": float(metrics.get("method_fault_frames", 0)),
                            "method_faults": "; ".join(metrics.get("method_faults", [])),
                            "pair_name": metrics.get("pair", "")}
@@ -442,7 +444,7 @@ def format_markdown(rows: Sequence[dict[str, Any]],
         by_clip.setdefault(r["clip"], {})[r["method"]] = r
     head = ["clip", "flavour", "frames", "pair (placement)",
             *(f"{h}: user · {' / '.join(methods)}" for _, h, _, _ in MD_METRICS),
-            "ms/frame median", "anomalies / errors"]
+            "CPU ms/frame median", "anomalies / errors"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for clip, per in by_clip.items():
         any_row = next(iter(per.values()))
@@ -459,7 +461,9 @@ def format_markdown(rows: Sequence[dict[str, Any]],
             av = [_fmt(per[m].get(f"avatar_{key}"), fmt, scale) if m in per else "-"
                   for m in methods]
             cells.append(f"{user} · {' / '.join(av)}")
-        cells.append(" / ".join(_fmt(per[m].get("adapter_ms_median"), "{:.2f}", 1.0)
+        # the method's CPU time per frame: the steady cost, whatever else the machine runs
+        # (the wall-clock medians are in corpus.csv/json: adapter_ms_median)
+        cells.append(" / ".join(_fmt(per[m].get("adapter_cpu_ms_median"), "{:.2f}", 1.0)
                                 if m in per else "-" for m in methods))
         errs = sorted({f"{m}: {per[m]['error']}" if len(per) > 1 and len(
             {p['error'] for p in per.values()}) > 1 else per[m]["error"]

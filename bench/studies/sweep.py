@@ -72,7 +72,8 @@ from mjcf_scenes.loader import load_pair, load_scene, pair_dir
 STATUS_OK = "ok"
 STATUS_INVALID = "invalid_variant"
 STATUS_ERROR = "error"
-TIMING_COLUMNS = ("cell_seconds", "adapter_ms_median", "adapter_ms_p99")
+TIMING_COLUMNS = ("cell_seconds", "adapter_ms_median", "adapter_ms_p99", "adapter_cpu_ms_median",
+                  "adapter_cpu_ms_p99")
 
 CellFn = Callable[["Cell"], dict[str, Any]]
 #: default of ``--max-cells``: a grid larger than this is refused before anything runs

@@ -167,3 +167,20 @@ def test_method_flags_add_or_replace_the_default() -> None:
                                            "--method", "tps"])) == ("tps", "naive")
     with pytest.raises(MethodError, match="unknown method"):
         methods_from_args(p.parse_args(["--method", "tsp"]))
+
+
+def test_cpu_time_is_the_step_cost_not_the_wall_clock(walk, monkeypatch):
+    """Wall time counts what the step waits for (here a sleep; on a busy machine other processes'
+    time slices), process CPU time only what it costs: the corpus' steady per-frame figure."""
+    monkeypatch.syspath_prepend(str(DATA))
+    clip, pair = walk
+    short = clip.motion.slice(0, 6)
+    sleeps = run_method("timing_plugins:Sleeps", pair, short, None)
+    assert sleeps.fault_frames == 0
+    assert sleeps.time_ms.min() >= 14.5 and np.median(sleeps.cpu_ms) < 5.0
+    spins = run_method("timing_plugins:Spins", pair, short, None)
+    assert spins.cpu_ms.min() >= 3.0 and (spins.time_ms >= spins.cpu_ms - 0.5).all()
+    from bench.pipeline import adapt_clip
+
+    m = adapt_clip(pair, short, method="timing_plugins:Spins").metrics
+    assert m["adapter_cpu_ms_median"] >= 3.0 and m["adapter_ms_median"] >= 3.0

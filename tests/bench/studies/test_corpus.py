@@ -23,7 +23,7 @@ from bench.studies.corpus import (
     stored_rows,
 )
 
-TIMING = ("adapter_ms_median", "adapter_ms_p99")
+TIMING = ("adapter_ms_median", "adapter_ms_p99", "adapter_cpu_ms_median", "adapter_cpu_ms_p99")
 
 
 def _truncated_amc(src: Path, dst: Path, frames: int) -> None:
@@ -211,7 +211,8 @@ def test_markdown_cells_and_compact_anomaly() -> None:
     row = {"clip": "c", "flavour": "Daz BVH", "frames": 10, "fps": 120.0, "pair": "office",
            "placement": "none", "anomalies": "", "status": "ok", "error": "",
            "user_locomotion_collision_frames": 0.0, "user_penetration_furniture_max_m": 0.0,
-           "user_skate_ratio": 0.05, "user_contact_recall": 1.0, "adapter_ms_median": 0.5}
+           "user_skate_ratio": 0.05, "user_contact_recall": 1.0, "adapter_ms_median": 0.5,
+           "adapter_cpu_ms_median": 0.25}
     rows = [dict(row, method="tps", avatar_locomotion_collision_frames=3.0,
                  avatar_penetration_furniture_max_m=0.021, avatar_skate_ratio=0.1,
                  avatar_contact_recall=0.5),
@@ -222,3 +223,4 @@ def test_markdown_cells_and_compact_anomaly() -> None:
     line = md.splitlines()[-1]
     assert "| 0 · 3 / 7 |" in line and "| 0.0 · 2.1 / 20.0 |" in line
     assert "| 1.00 · 0.50 / n/a |" in line and line.endswith("| - |")
+    assert "| 0.25 / 0.25 |" in line  # the CPU time per frame, not the wall clock's 0.5
