@@ -40,6 +40,7 @@ import numpy as np
 from adapter.clearance import LimbClearance
 from adapter.config import AdapterConfig
 from adapter.errors import AdapterError
+from adapter.fast_targets import FastTargets
 from adapter.importance import importance
 from adapter.kinematics import KinematicModel, fk_into, mats_to_quats, quats_to_mats
 from adapter.mapping.space import SpaceMapping
@@ -115,6 +116,9 @@ class Adapter:
 
         self.km = km = KinematicModel(skeleton)
         self.joints = BodyJoints.from_roles(km, roles)
+        self.fast_targets = FastTargets.build(self.local_scene, mapping, self.object_names,
+                                              self.joints.key, self.joints.points,
+                                              self.joints.fwd_local, self._deltas, cfg)
         self.key = self.joints.key        # root, lhand, rhand, lfoot, rfoot
         self.body = self.joints.points    # body points of the closest-object test
         self.effectors = [int(e) for e in self.joints.effectors]
@@ -217,14 +221,11 @@ class Adapter:
         iters: dict[str, int] = {}
         clock = _StageClock(t_start)
 
-        # Sec. 5.2 / 6: user pose, closest local object c, importance omega of the key joints
-        key_pos = self._user_pose(frame)
-        c, omega, d_key = self._closest_and_importance()
-        c_name = None if c is None else self.object_names[c]
+        # Sec. 5.2 / 6: user pose, closest local object c, importance omega of the key joints;
         # Sec. 5.1 / 5.2: global placement by F_P (root, yaw) and the key-joint targets
-        heading = self._heading(flags)
-        targets_P, yaw = floor_targets(self.mapping.floor, key_pos, heading, cfg.beta)
-        targets_O = self._object_targets(c, key_pos, omega, d_key, targets_P)
+        key_pos = self._user_pose(frame)
+        c, omega, _, targets_P, yaw, targets_O = self._targets(key_pos, flags)
+        c_name = None if c is None else self.object_names[c]
         # Sec. 7: M_init, the user pose with the root at its F_P target, yaw-rotated
         Rz = initial_pose(ws, jt.root, yaw)
         root_init = targets_P[0].copy()
@@ -274,6 +275,27 @@ class Adapter:
         fk_into(km.parents, km.offsets, np.asarray(frame.root_pos, dtype=float), ws.Rl_user,
                 ws.pos_user, ws.Rw_user)
         return ws.pos_user[self.joints.key]
+
+    def _targets(self, key_pos: np.ndarray, flags: list[str]
+                 ) -> tuple[int | None, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+        """Secs. 5-6: c, omega (5,), d_key (5,) m, targets_P (5, 3), yaw (rad), targets_O (5, 3).
+
+        In one compiled call (adapter.fast_targets) when the scene and the maps compile, else
+        step by step below; the same numbers either way.
+        """
+        if self.fast_targets is not None:
+            t = self.fast_targets(self.ws.pos_user, self.ws.Rw_user[self.joints.root],
+                                  self._last_heading)
+            if t.heading is None:
+                flags.append("no_heading")
+            else:
+                self._last_heading = t.heading
+            return t.c, t.omega, t.d_key, t.targets_P, t.yaw, t.targets_O
+        c, omega, d_key = self._closest_and_importance()
+        heading = self._heading(flags)
+        targets_P, yaw = floor_targets(self.mapping.floor, key_pos, heading, self.config.beta)
+        targets_O = self._object_targets(c, key_pos, omega, d_key, targets_P)
+        return c, omega, d_key, targets_P, yaw, targets_O
 
     def _closest_and_importance(self) -> tuple[int | None, np.ndarray, np.ndarray]:
         """Closest local object c by signed distance over the body points (Sec. 5.2), omega (5,)

@@ -12,6 +12,7 @@ import math
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 
 from adapter.distances import (
     CompiledObject,
@@ -206,11 +207,43 @@ def clearance_targets(obj: Any, fmap: PointMap, P: np.ndarray, d: np.ndarray) ->
     """
     n = surface_normals(obj, P, d)
     s = P - d[:, None] * n
-    Fs = np.asarray(fmap.map(s), float)
-    Jf = np.asarray(fmap.jacobian(s), float)
-    nb = np.linalg.solve(np.transpose(Jf, (0, 2, 1)), n[:, :, None])[:, :, 0]
-    nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-12)
-    return Fs + d[:, None] * nb
+    out = np.empty(s.shape)
+    offset_along_mapped_normals(np.ascontiguousarray(fmap.map(s), dtype=float),
+                                 np.ascontiguousarray(fmap.jacobian(s), dtype=float), n,
+                                 np.ascontiguousarray(d, dtype=float), out)
+    return out
+
+
+@njit(cache=True)
+def offset_along_mapped_normals(Fs, Jf, n, d, out):
+    """out_k = Fs_k + d_k J_k^-T n_k / |J_k^-T n_k| (Fs (K, 3), Jf (K, 3, 3), n (K, 3), d (K,)).
+
+    J^-T = cof(J) / det J (the cofactor matrix), and the normalisation keeps only the sign of
+    det J; a singular J (a folded map) keeps the unmapped normal n.
+    """
+    for k in range(Fs.shape[0]):
+        J = Jf[k]
+        c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+        c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
+        c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
+        c10 = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
+        c11 = J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
+        c12 = J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]
+        c20 = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
+        c21 = J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]
+        c22 = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        det = J[0, 0] * c00 + J[0, 1] * c01 + J[0, 2] * c02
+        n0, n1, n2 = n[k, 0], n[k, 1], n[k, 2]
+        if det != 0.0:
+            x0 = (c00 * n0 + c01 * n1 + c02 * n2) / det
+            x1 = (c10 * n0 + c11 * n1 + c12 * n2) / det
+            x2 = (c20 * n0 + c21 * n1 + c22 * n2) / det
+        else:
+            x0, x1, x2 = n0, n1, n2
+        s = max(np.sqrt(x0 * x0 + x1 * x1 + x2 * x2), 1e-12)
+        out[k, 0] = Fs[k, 0] + d[k] * (x0 / s)
+        out[k, 1] = Fs[k, 1] + d[k] * (x1 / s)
+        out[k, 2] = Fs[k, 2] + d[k] * (x2 / s)
 
 
 def object_targets(fmap: PointMap, obj: Any, key_pos: np.ndarray, omega: np.ndarray,

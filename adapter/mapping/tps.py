@@ -9,7 +9,7 @@ A ``dim=2`` map uses only the (x, y) of its control points (heights zeroed, pape
 keeps the query height: out_z = p_z, so its Jacobian has a unit (z, z) entry.
 
 Fitting happens once, at construction; evaluation is one compiled pass over the N control
-points per query point (``_tps_map_into``, ``_tps_jacobian_into``: numba, the same sums as the
+points per query point (``tps_map_into``, ``tps_jacobian_into``: numba, the same sums as the
 numpy formulas in ``TPSMap``'s docstrings, without the (M, N, d) temporaries), nothing is rebuilt
 per call.
 """
@@ -167,7 +167,7 @@ class TPSMap:
         P = np.asarray(P, dtype=float)
         flat = np.ascontiguousarray(P.reshape(-1, P.shape[-1]))
         out = np.empty(flat.shape)
-        _tps_map_into(flat, self.source, self.weights, self.linear, self.offset,
+        tps_map_into(flat, self.source, self.weights, self.linear, self.offset,
                       self.kernel == "r", out)
         return out.reshape(P.shape)
 
@@ -180,7 +180,7 @@ class TPSMap:
         P = np.asarray(P, dtype=float)
         flat = np.ascontiguousarray(P.reshape(-1, P.shape[-1]))
         J = np.empty((flat.shape[0], 3, 3))
-        _tps_jacobian_into(flat, self.source, self.weights, self.linear, self.kernel == "r", J)
+        tps_jacobian_into(flat, self.source, self.weights, self.linear, self.kernel == "r", J)
         return J.reshape(P.shape[:-1] + (3, 3))
 
 
@@ -194,7 +194,7 @@ def _sq_dist(X, m, S, i):
 
 
 @njit(cache=True)
-def _tps_map_into(X, S, W, A, a0, kernel_r, out):
+def tps_map_into(X, S, W, A, a0, kernel_r, out):
     """out (M, 3) = sum_i w_i phi(|x - s_i|) + x A + a0 on the first d = S.shape[1] coordinates of
     X (M, 3); the others copied (a 2-D map keeps the height). phi(r) = r (``kernel_r``) or
     r^2 ln r (0 at r = 0), from the squared distance: 0.5 r2 ln r2."""
@@ -220,7 +220,7 @@ def _tps_map_into(X, S, W, A, a0, kernel_r, out):
 
 
 @njit(cache=True)
-def _tps_jacobian_into(X, S, W, A, kernel_r, J):
+def tps_jacobian_into(X, S, W, A, kernel_r, J):
     """J (M, 3, 3): d out_a / d x_b = sum_i w_ia (phi'(r_i)/r_i) (x - s_i)_b + A_ba on the first d
     coordinates, the identity on the others (phi'(r)/r = 1/r or ln r2 + 1, 0 at r = 0)."""
     d = S.shape[1]

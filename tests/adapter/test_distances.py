@@ -147,3 +147,62 @@ def test_adapter_output_equals_the_numpy_path_on_a_cmu_clip(cmu_dir, limb_cleara
     assert [d.closest_object for d in da] == [d.closest_object for d in db]
     np.testing.assert_allclose(a.positions(), b.positions(), rtol=0, atol=1e-9)
     np.testing.assert_allclose(a.rotations, b.rotations, rtol=0, atol=1e-9)
+
+
+def test_offsets_along_mapped_normals_equal_the_linear_solve() -> None:
+    """Fs + d J^-T n / |J^-T n| by cofactors = by numpy's solve; a singular J keeps n."""
+    from adapter.targets import offset_along_mapped_normals
+
+    rng = np.random.default_rng(5)
+    K = 50
+    Jf = np.eye(3) + 0.4 * rng.normal(size=(K, 3, 3))
+    Jf[0] = [[1, 0, 0], [0, 1, 0], [1, 0, 0]]  # singular
+    n = rng.normal(size=(K, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    Fs, d = rng.normal(size=(K, 3)), rng.uniform(0, 0.3, K)
+    out = np.empty((K, 3))
+    offset_along_mapped_normals(Fs, Jf, n, d, out)
+    nb = np.linalg.solve(np.transpose(Jf[1:], (0, 2, 1)), n[1:, :, None])[:, :, 0]
+    nb /= np.linalg.norm(nb, axis=1, keepdims=True)
+    np.testing.assert_allclose(out[1:], Fs[1:] + d[1:, None] * nb, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[0], Fs[0] + d[0] * n[0], atol=1e-15)
+
+
+@pytest.mark.parametrize("falloff", ["cosine", "linear", "smoothstep", "inverse"])
+def test_fused_targets_equal_the_python_path(falloff: str) -> None:
+    """adapter.fast_targets on the office clip's frames (sitting, touching the table, walking)
+    and on a pelvis turned to face up (no heading: the last one kept) = the step-by-step path."""
+    from adapter.motion.rotations import rotvec_to_quat
+    from adapter.motion.skeleton import Frame
+    from bench.pipeline import default_clip
+
+    clip, pair = default_clip()
+    m = clip.motion
+    cfg = AdapterConfig(falloff=falloff)
+    ad = Adapter(pair, m.skeleton, roles_for(m.skeleton), cfg)
+    fast = ad.fast_targets
+    assert fast is not None
+    frames = [m.frame(i) for i in range(0, len(m), 37)]
+    up = m.frame(100)
+    q = up.rotations.copy()
+    axis = np.cross(ad.joints.fwd_local, [0.0, 0.0, 1.0])
+    q[ad.joints.root] = rotvec_to_quat(axis / np.linalg.norm(axis) * math.pi / 2)  # faces up
+    frames.append(Frame(up.root_pos, q))
+    seen_clearance = seen_no_heading = False
+    for fr in frames:
+        for use_fast in (True, False):
+            ad._last_heading = np.array([0.6, 0.8])
+            ad.fast_targets = fast if use_fast else None
+            flags: list[str] = []
+            key = ad._user_pose(fr)
+            got = ad._targets(key, flags)
+            if use_fast:
+                a, fa = got, flags
+            else:
+                b, fb = got, flags
+        assert fa == fb and a[0] == b[0]
+        for x, y in zip(a[1:], b[1:], strict=True):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
+        seen_clearance |= bool(np.any(a[1][1:] > 0))
+        seen_no_heading |= "no_heading" in fa
+    assert seen_clearance and seen_no_heading
