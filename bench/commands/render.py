@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from adapter.motion.bvh import read_bvh
@@ -40,7 +41,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--height", type=flags.integer(flags.PIXELS_MIN, flags.PIXELS_MAX),
                    default=480, help="height (pixels, default 480)")
     p.add_argument("--camera", default="room", choices=["room", "track"],
-                   help="room overview (default) or a camera following the root")
+                   help="room overview (default: both rooms from one direction at one scale, "
+                   "orthographic, equal metres per pixel) or a camera following the root")
+    p.add_argument("--no-shadows", action="store_true", help="no shadows (~2x faster under "
+                   "software GL; floating and sinking are harder to judge)")
+    p.add_argument("--grid", type=flags.number(0.0, 10.0), default=0.5, metavar="M",
+                   help="floor grid spacing in metres, whole metres darker (0: none; default 0.5)")
     p.add_argument("--sheet", type=flags.integer(0, 64), metavar="N", default=0,
                    help="also write OUT with .png: a contact sheet of N frames (at most 64)")
     p.add_argument("--out", default="out/render.mp4", help="output .mp4 (or .png for a sheet); "
@@ -95,14 +101,16 @@ def run(args: argparse.Namespace) -> int:
     roles = roles_for(clip.motion.skeleton)
     avatar, source = _avatar_motion(args, clip, pair, roles)
     view = ViewConfig(width=args.width, height=args.height, camera=args.camera,
-                      show_cp=args.show_cp)
+                      show_cp=args.show_cp, shadows=not args.no_shadows, grid=args.grid)
     if out.suffix.lower() == ".png":
         idx = render_frames_png(clip.motion, avatar, pair, roles, out, args.sheet or 6, view)
         print(f"wrote {out}: frames {idx} (avatar: {source})")
         return 0
+    t0 = time.perf_counter()
     n = render_video(clip.motion, avatar, pair, roles, out, fps=args.fps, view=view)
+    rate = n / max(time.perf_counter() - t0, 1e-9)
     print(f"wrote {out}: {n} frames at {args.fps:g} fps, {2 * view.width}x{view.height} "
-          f"(avatar: {source}, GL: {select_gl()})")
+          f"(avatar: {source}, GL: {select_gl()}; rendered and encoded at {rate:.1f} frames/s)")
     if args.sheet:
         png = out.with_suffix(".png")
         idx = render_frames_png(clip.motion, avatar, pair, roles, png, args.sheet, view)

@@ -26,12 +26,30 @@ from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
 from bench.io import output_atomic
 from bench.probe.avatar_model import AvatarModel, build_avatar_model
+from bench.probe.render_marks import (
+    CAPTION_BAND,
+    OFFENDING_RGBA,
+    GeomDepth,
+    RoomCamera,
+    add_floor_grid,
+    fit_points,
+    frame_marks,
+    room_camera,
+    room_outline,
+)
 
 if TYPE_CHECKING:
     from adapter.motion.roles import Roles
 
 USER_RGBA = (0.90, 0.55, 0.25, 1.0)
 AVATAR_RGBA = (0.30, 0.50, 0.90, 1.0)
+HEADLIGHT_SHADOWS = (0.25, 0.2)  # ambient, diffuse of the headlight when the scene casts shadows
+# software GL (llvmpipe) is the common headless case; measured there (default clip, 640 x 480,
+# CPU per view): shadow map 4096 px 125 ms, 1024 px 58 ms, + 16/8 capsule slices 41 ms, no
+# shadows 25 ms; 1024 px shadows look the same as 4096 px at this size
+SHADOW_MAP_PX = 1024
+CAPSULE_SLICES = (16, 8)  # slices, stacks of spheres/capsules (MuJoCo's default 28, 16)
+OFFENDING_EMISSION = 0.9  # offending furniture glows: red also on its unlit sides
 _GL_CHOICES = ("egl", "osmesa")
 _GL_TEST = """
 import mujoco
@@ -83,34 +101,42 @@ class ViewConfig:
 
     width: int = 640
     height: int = 480
-    camera: str = "room"  # "room": fixed overview of the floor; "track": follows the root
-    azimuth: float | None = None  # deg; None: the room's long side across the picture
-    elevation: float = -30.0  # deg
+    camera: str = "room"  # "room": both rooms at one scale (orthographic); "track": follows root
+    azimuth: float | None = None  # deg; None: the local room's long side across the picture
+    elevation: float = -35.0  # deg
     track_distance: float = 3.5  # m
     show_cp: bool = False
     cp_size: float = 0.035  # m, control-point sphere radius when shown
-    shadows: bool = False
+    shadows: bool = True  # the scene's lights cast shadows (floating and sinking show)
+    grid: float = 0.5  # m between floor grid lines (whole metres darker); 0: no grid
+    samples: int = 0  # MSAA samples of the offscreen buffer: 4 costs ~3x under software GL
+    marks: bool = True  # captions with contacts, offending furniture tinted (runs the probe)
 
 
 class SceneView:
     """One scene + avatar model with its own GL context, camera and offscreen buffer."""
 
-    def __init__(self, avatar: AvatarModel, view: ViewConfig, title: str = "") -> None:
-
+    def __init__(self, avatar: AvatarModel, view: ViewConfig, title: str = "",
+                 outline: np.ndarray | None = None, camera: RoomCamera | None = None) -> None:
+        """``outline`` (K, 2): the floor polygon the grid covers; ``camera``: the room camera
+        (:func:`bench.probe.render_marks.room_camera`; None: fitted to this room alone)."""
         self.mj = mujoco
         self.avatar, self.view, self.title = avatar, view, title
         m = self.model = avatar.model
         m.vis.global_.offwidth = max(m.vis.global_.offwidth, view.width)
         m.vis.global_.offheight = max(m.vis.global_.offheight, view.height)
-        m.vis.headlight.ambient[:] = np.maximum(m.vis.headlight.ambient, 0.35)
-        m.vis.headlight.diffuse[:] = np.maximum(m.vis.headlight.diffuse, 0.5)
+        m.vis.quality.offsamples = view.samples
+        m.vis.quality.shadowsize = SHADOW_MAP_PX
+        m.vis.quality.numslices, m.vis.quality.numstacks = CAPSULE_SLICES
+        m.vis.quality.numquads = 1
+        _light(m, view.shadows)
         self.data = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, self.data)
         self._ctx = _gl_context(view.width, view.height)
         self.scene = mujoco.MjvScene(m, maxgeom=4000)
-        # software GL (llvmpipe) is the common headless case: shadows/reflections cost ~5x
         self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = view.shadows
         self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
+        self.con = mujoco.MjrContext(m, _font_scale(view.height))
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
         self.opt = mujoco.MjvOption()
         self.opt.sitegroup[:] = 0
@@ -122,51 +148,102 @@ class SceneView:
                     m.site_size[s, 0] = view.cp_size
                 else:
                     m.site_rgba[s, 3] = 0.0
+        self.outline = outline if outline is not None else room_outline(None, avatar)
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        fg = avatar.floor_geom
-        center = m.geom_pos[fg].copy() if m.geom_bodyid[fg] == 0 else np.zeros(3)
-        half = m.geom_size[fg, :2].copy()
-        if not np.all(half > 0):  # infinite plane: frame a 6 x 6 m area
-            half = np.array([3.0, 3.0])
-        long_x = half[0] >= half[1]
-        self.cam.azimuth = view.azimuth if view.azimuth is not None else (
-            90.0 + 20.0 if long_x else 20.0)
+        self.cam.azimuth = view.azimuth if view.azimuth is not None else default_azimuth(
+            self.outline)
         self.cam.elevation = view.elevation
-        # fit the long side into the horizontal field of view (fovy 45 deg by default)
-        half_fov_x = np.arctan(np.tan(np.radians(m.vis.global_.fovy) / 2) * view.width
-                               / view.height)
-        self._room_lookat = np.array([center[0], center[1], 0.5])
-        self._room_distance = float(1.05 * max(half) / np.tan(half_fov_x) + 0.8 * min(half))
+        self.room_camera = camera or room_camera([fit_points(None, avatar)], [avatar.floor_z],
+                                                 self.cam.azimuth, view.elevation,
+                                                 view.width / view.height)[0]
+        self._depth = GeomDepth(avatar, self.data) if view.marks else None
         self._rgb = np.empty((view.height, view.width, 3), dtype=np.uint8)
         self._rect = mujoco.MjrRect(0, 0, view.width, view.height)
 
+    @property
+    def m_per_px(self) -> float | None:
+        """Metres per pixel of the room camera (None for the perspective track camera)."""
+        return None if self.view.camera == "track" else self.room_camera.m_per_px(
+            self.view.height)
+
     def render(self, qpos_block: np.ndarray, root_xy: np.ndarray | None = None,
-               label: str = "") -> np.ndarray:
-        """RGB image (H, W, 3) uint8 of the pose ``qpos_block`` (see AvatarModel.qpos_of)."""
+               label: str = "", lines: Sequence[str] = ()) -> np.ndarray:
+        """RGB image (H, W, 3) uint8 of the pose ``qpos_block`` (see AvatarModel.qpos_of),
+        captioned with the title + ``label`` and the ``lines`` below it; furniture geoms the
+        body is more than 1 cm inside are drawn red."""
         mj, m, d = self.mj, self.model, self.data
         a = self.avatar
         d.qpos[a.qpos_adr:a.qpos_adr + len(qpos_block)] = qpos_block
         mj.mj_kinematics(m, d)
+        mj.mj_comPos(m, d)
+        mj.mj_camlight(m, d)  # light poses (else a scene light has no direction: no shadow)
         if self.view.camera == "track" and root_xy is not None:
+            self.cam.orthographic = 0
             self.cam.lookat[:] = [root_xy[0], root_xy[1], 0.9]
             self.cam.distance = self.view.track_distance
         else:
-            self.cam.lookat[:] = self._room_lookat
-            self.cam.distance = self._room_distance
+            self.cam.orthographic = 1
+            self.cam.lookat[:] = self.room_camera.lookat
+            self.cam.distance = self.room_camera.distance
         self._ctx.make_current()
         mj.mjv_updateScene(m, d, self.opt, None, self.cam, mj.mjtCatBit.mjCAT_ALL, self.scene)
+        if self._depth is not None:
+            self._tint(self._depth.offending(d))
+        if self.cam.orthographic:  # the picture's height in metres, whatever the release's fovy
+            for c in self.scene.camera:
+                c.frustum_top, c.frustum_bottom = (self.room_camera.height_m / 2,
+                                                   -self.room_camera.height_m / 2)
+        add_floor_grid(self.scene, self.outline, a.floor_z, self.view.grid)
         mj.mjr_render(self._rect, self.scene, self.con)
-        text = " ".join(t for t in (self.title, label) if t)
+        text = "\n".join([" ".join(t for t in (self.title, label) if t), *lines]).strip()
         if text:
             mj.mjr_overlay(mj.mjtFont.mjFONT_NORMAL, mj.mjtGridPos.mjGRID_TOPLEFT, self._rect,
                            text, "", self.con)
         mj.mjr_readPixels(self._rgb, None, self._rect, self.con)
         return np.flipud(self._rgb).copy()
 
+    def _tint(self, geom_ids: np.ndarray) -> None:
+        """Draw these model geoms red and self-lit (visible in shadow too)."""
+        if not len(geom_ids):
+            return
+        want = set(int(g) for g in geom_ids)
+        for k in range(self.scene.ngeom):
+            g = self.scene.geoms[k]
+            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.objid in want:
+                g.rgba[:] = OFFENDING_RGBA
+                g.emission = OFFENDING_EMISSION
+
     def close(self) -> None:
         self.con.free()
         self._ctx.free()
+
+
+def _font_scale(height: int) -> Any:
+    """Caption font for a picture ``height`` px tall: small pictures get small text."""
+    fs = mujoco.mjtFontScale
+    return fs.mjFONTSCALE_50 if height < 240 else (fs.mjFONTSCALE_100 if height < 400 else
+                                                   fs.mjFONTSCALE_150)
+
+
+def _light(m: Any, shadows: bool) -> None:
+    """Lighting of a render model: with shadows and a scene light, the headlight dimmed so the
+    scene's lights (casting shadows) dominate and a shadow is visibly darker than the floor;
+    else the headlight bright enough on its own."""
+    if shadows and m.nlight:
+        m.vis.headlight.ambient[:] = HEADLIGHT_SHADOWS[0]
+        m.vis.headlight.diffuse[:] = HEADLIGHT_SHADOWS[1]
+        m.vis.headlight.specular[:] = 0.05
+        m.light_castshadow[:] = 1
+    else:
+        m.vis.headlight.ambient[:] = np.maximum(m.vis.headlight.ambient, 0.35)
+        m.vis.headlight.diffuse[:] = np.maximum(m.vis.headlight.diffuse, 0.5)
+
+
+def default_azimuth(outline: np.ndarray) -> float:
+    """Camera azimuth (deg) with the room's long side across the picture, seen obliquely."""
+    ext = outline.max(axis=0) - outline.min(axis=0)
+    return 90.0 + 20.0 if ext[0] >= ext[1] else 20.0
 
 
 def _even(n: int) -> int:
@@ -174,7 +251,13 @@ def _even(n: int) -> int:
 
 
 class SideBySide:
-    """Local room + user (left) and remote room + avatar (right), rendered frame by frame."""
+    """Local room + user (left) and remote room + avatar (right), rendered frame by frame.
+
+    The room camera looks at both rooms from the same direction with the same metres per pixel
+    (orthographic, the height both rooms need), so the avatar is drawn at the user's scale and
+    a smaller remote room looks smaller. With ``view.marks`` each half is captioned with the time,
+    the active contacts and, on a penetration > 1 cm, its depth (and "LOCOMOTION COLLISION"),
+    with the offending furniture geoms red."""
 
     def __init__(self, user: Motion, avatar: Motion, pair: Any, roles: Roles,
                  view: ViewConfig | None = None) -> None:
@@ -186,16 +269,39 @@ class SideBySide:
         self.n = min(len(user), len(avatar))
         ua = build_avatar_model(pair.local, user.skeleton, roles, rgba=USER_RGBA)
         aa = build_avatar_model(pair.remote, avatar.skeleton, roles, rgba=AVATAR_RGBA)
-        self.left = SceneView(ua, view, "local: user")
-        self.right = SceneView(aa, view, "remote: avatar")
+        outlines = [room_outline(pair.local, ua), room_outline(pair.remote, aa)]
+        az = view.azimuth if view.azimuth is not None else default_azimuth(outlines[0])
+        cams = room_camera([fit_points(pair.local, ua), fit_points(pair.remote, aa)],
+                           [ua.floor_z, aa.floor_z], az, view.elevation, view.width / view.height,
+                           CAPTION_BAND if view.marks else 0.0)
+        view = replace(view, azimuth=az)
+        self.left = SceneView(ua, view, "local: user", outlines[0], cams[0])
+        self.right = SceneView(aa, view, "remote: avatar", outlines[1], cams[1])
+        self.marks = frame_marks(pair, user, avatar, roles) if view.marks else None
         self._qu = ua.qpos_of(user.root_pos[:self.n], user.rotations[:self.n])
         self._qa = aa.qpos_of(avatar.root_pos[:self.n], avatar.rotations[:self.n])
 
+    def captions(self, i: int) -> tuple[list[str], list[str]]:
+        """Caption lines below the title of frame ``i``: (user's, avatar's)."""
+        if self.marks is None:
+            return [], []
+        out = []
+        for side in (self.marks.local, self.marks.remote):
+            lines = [f"contacts: {side.contact_text(i)}"]
+            pen = side.penetration_text(i)
+            if pen:
+                lines.append(f"penetration {pen} (red)")
+            out.append(lines)
+        if self.marks.collision[i]:
+            out[1].append("LOCOMOTION COLLISION")
+        return out[0], out[1]
+
     def frame(self, i: int) -> np.ndarray:
         """(H, 2W, 3) picture of motion frame ``i``."""
-        t = f"t={i / self.user.fps:.2f}s"
-        lf = self.left.render(self._qu[i], self.user.root_pos[i, :2], t)
-        rf = self.right.render(self._qa[i], self.avatar.root_pos[i, :2], t)
+        t = f"t={i / self.user.fps:.2f} s"
+        cu, ca = self.captions(i)
+        lf = self.left.render(self._qu[i], self.user.root_pos[i, :2], t, cu)
+        rf = self.right.render(self._qa[i], self.avatar.root_pos[i, :2], t, ca)
         return np.concatenate([lf, rf], axis=1)
 
     def close(self) -> None:
