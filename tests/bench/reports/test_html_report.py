@@ -19,7 +19,7 @@ def _rows():
 
 def test_cm_columns_print_centimetres_and_undefined_reads_na(tmp_path: Path) -> None:
     html = write_report(_rows(), tmp_path / "r").read_text()
-    head = html.split("<h2>Per method")[1].split("</table>")[0]
+    head = html.split("Per method: median / max over the ok cells</h2>")[1].split("</table>")[0]
     assert "furniture penetration max (cm)" in head
     cells = re.findall(r"<td[^>]*>([^<]*)</td>", head)
     assert "3.4 / 3.4" in cells  # (upper) median / max of 0.012, 0.034 m, in cm
