@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import textwrap
 from pathlib import Path
 
 from bench.reports.plots import _label, _plt
@@ -25,8 +26,9 @@ def _finite(records: list[TrialRecord], i: int) -> list[tuple[TrialRecord, float
 
 def history(records: list[TrialRecord], names: tuple[str, ...], directions: tuple[str, ...],
             importances: dict[str, dict[str, float]], path: str | Path,
-            baseline: tuple[float, ...] | None = None, best: TrialRecord | None = None) -> Path:
-    """history.png of the study (see the module docstring)."""
+            baseline: tuple[float, ...] | None = None, best: TrialRecord | None = None,
+            title: str = "") -> Path:
+    """history.png of the study (see the module docstring); ``title``: what the study is."""
     plt = _plt()
     n = len(names) + 1
     fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.8), squeeze=False)
@@ -52,6 +54,9 @@ def history(records: list[TrialRecord], names: tuple[str, ...], directions: tupl
         if best is not None and best.values is not None and math.isfinite(best.values[i]):
             ax.plot([best.number], [k * best.values[i]], "*", color="tab:orange", ms=12,
                     label=f"chosen (#{best.number})")
+        if not pts:
+            ax.text(0.5, 0.5, "n/a (no complete trial with a value)", ha="center", va="center",
+                    transform=ax.transAxes)
         ax.set_xlabel("trial")
         ax.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
         ax.set_ylabel(f"{label} ({'lower' if d == 'minimize' else 'higher'} is better)")
@@ -60,6 +65,8 @@ def history(records: list[TrialRecord], names: tuple[str, ...], directions: tupl
         ax.legend(fontsize=7)
     n_done = sum(1 for r in records if r.state == "COMPLETE")
     _importance_panel(axes[0][-1], importances, n_done)
+    if title:
+        fig.suptitle("\n".join(textwrap.wrap(title, int(4.6 * n * 72 / (9 * 0.55)))), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -88,7 +95,7 @@ def _importance_panel(ax, importances: dict[str, dict[str, float]], n_done: int)
 
 
 def pareto(records: list[TrialRecord], front: list[TrialRecord], names: tuple[str, ...],
-           best: TrialRecord | None, path: str | Path) -> Path:
+           best: TrialRecord | None, path: str | Path, title: str = "") -> Path:
     """pareto.png: every pair of objectives (see the module docstring)."""
     plt = _plt()
     pairs = list(itertools.combinations(range(len(names)), 2))
@@ -115,7 +122,9 @@ def pareto(records: list[TrialRecord], front: list[TrialRecord], names: tuple[st
         ax.set_ylabel(_label(names[j])[0])
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("trials and the Pareto front (front over all objectives)", fontsize=10)
+    head = "trials and the Pareto front (front over all objectives)"
+    fig.suptitle("\n".join(textwrap.wrap(f"{head}; {title}" if title else head,
+                                          int(4.8 * len(pairs) * 72 / (9 * 0.55)))), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

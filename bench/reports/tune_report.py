@@ -90,11 +90,32 @@ def write_report(out: str | Path, o: StudyOutcome) -> list[Path]:
         fcols, frows = trials_table(front, names, multi)
         files["pareto.csv"] = csv_text(fcols, frows)
     paths = write_outputs(out, files)
+    title = study_title(o.spec)
     paths.append(tune_plots.history(o.records, names, dirs, o.importances, out / "history.png",
-                                    baseline=o.baseline_train.values, best=o.best))
+                                    baseline=o.baseline_train.values, best=o.best, title=title))
     if multi:
-        paths.append(tune_plots.pareto(o.records, front, names, o.best, out / "pareto.png"))
+        paths.append(tune_plots.pareto(o.records, front, names, o.best, out / "pareto.png",
+                                       title=title))
     return paths
+
+
+def study_title(spec: TuneSpec) -> str:
+    """What a study's plots show, in words: study, training cells (pairs, clips, methods,
+    axes) and the searched parameters."""
+    cells = spec.train
+
+    def names(vals) -> str:
+        v = sorted({Path(str(x)).name for x in vals if x not in (None, "")})
+        return ", ".join(v[:3]) + (f" (+{len(v) - 3})" if len(v) > 3 else "") if v else "-"
+
+    sizes = sorted({c.size for c in cells})
+    yaws = sorted({c.yaw_deg for c in cells})
+    axes = (f"sizes {', '.join(f'{100 * x:+.0f} %' for x in sizes)}; yaws "
+            f"{', '.join(f'{y:+.0f} deg' for y in yaws)}" + (
+                f" of {names(c.object for c in cells)}" if any(c.object for c in cells) else ""))
+    return (f"study {spec.name()}: {len(cells)} training cell(s), pair {names(c.pair for c in cells)}"
+            f", clip {names(c.clip for c in cells)}, method {names(c.method for c in cells)}; "
+            f"{axes}; searched {', '.join(p.name for p in spec.search)}")
 
 
 def _broken_counts(records: list[TrialRecord]) -> dict[str, int]:
