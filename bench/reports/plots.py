@@ -356,8 +356,10 @@ DIAGONAL = {"param_delta_root"}
 USER_REFERENCE = {"size", "cp_count"}
 
 
-def plot_all(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
-    """Every heatmap and every parameter study the results support; returns the PNG paths."""
+def plot_all(rows: list[dict[str, Any]], out_dir: str | Path,
+             rules: list[Rule] | None = None) -> list[Path]:
+    """Every heatmap and every parameter study the results support; returns the PNG paths.
+    ``rules``: the gate rules the heatmaps' colours are tied to (default bench/gates.toml)."""
     out = Path(out_dir)
     paths: list[Path] = []
     cols = set().union(*(r.keys() for r in rows)) if rows else set()
@@ -366,7 +368,7 @@ def plot_all(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
     if multi:
         for m in HEATMAP_METRICS:
             if m in cols or m == "score":
-                paths.append(heatmap(rows, m, out / f"heatmap_{m}.png"))
+                paths.append(heatmap(rows, m, out / f"heatmap_{m}.png", rules))
     for x, metrics, title, xlabel in STUDIES:
         if x not in cols or len({_num(r.get(x)) for r in rows}) < 2:
             continue

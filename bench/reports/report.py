@@ -202,12 +202,12 @@ def _score_table() -> str:
               f"paper's 5-point scale, Sec. 9.5). Defined in bench/studies/score.py.</p>")
 
 
-def _plot_title(p: Path) -> str:
+def _plot_title(p: Path, rows: list[dict[str, Any]]) -> str:
     """A plot's heading in words (file names are not headings)."""
     stem = p.stem
     if stem.startswith("heatmap_"):
         metric = stem[len("heatmap_"):]
-        sc = scale_for(metric)
+        sc = scale_for(metric, [], any(f"user_{metric}" in r for r in rows))
         label = sc.label if sc is not None else METRIC_INFO.get(metric, (metric,))[0]
         return f"{label[0].upper()}{label[1:]} over room size and orientation"
     for x, _, title, _ in STUDIES:
@@ -231,7 +231,7 @@ def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = 
     od = OutputDir.claim(out_dir, "report", force)
     out = od.root
     rows = add_scores(rows)
-    pngs = plot_all(rows, od.subdir("plots"))
+    pngs = plot_all(rows, od.subdir("plots"), rules)
     counts = Counter(r.get("status", "ok") for r in rows)
     verdicts = _verdicts(rows, rules) if rules else None
     sections: list[tuple[str, list[str]]] = []
@@ -267,7 +267,7 @@ def write_report(rows: list[dict[str, Any]], out_dir: str | Path, source: str = 
         figs = []
         for p in pngs:
             rel = os.path.relpath(p, out).replace(os.sep, "/")
-            title = _plot_title(p)
+            title = _plot_title(p, rows)
             figs.append(f"<h3 id='{_anchor(title)}'>{html.escape(title)}</h3>"
                         f"<img src='{html.escape(rel)}' alt='{html.escape(title)}'>")
         sections.append(("Plots", figs))
