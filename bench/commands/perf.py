@@ -6,9 +6,12 @@ interaction clip; forward kinematics (one frame and a whole clip); the environme
 MuJoCo probe throughput and the cost of the metrics per frame; total ``adapt`` time of the
 ~20 s default clip; a new adapter's first step; RSS growth over a long stream.
 ``--json FILE`` writes every figure (keys ``adapter_ms_median``, ``adapter_ms_p99``,
-``lower_bound_ms_median`` refer to the office interaction clip; ``first_step_ms``,
-``stream_rss_growth_mb`` over ``--stream-frames`` frames, ``objects_500_ratio`` for
-``--objects 500``).
+``lower_bound_ms_median``, ``adapter_over_lower_bound``, ``adapter_cpu_ms_median``,
+``adapter_cpu_ms_p99`` refer to the office interaction clip; ``first_step_ms``,
+``stream_rss_growth_mb`` and the stream's latency ``stream_ms_p99_over_median``,
+``stream_cpu_ms_p99_over_median`` over ``--stream-frames`` frames, ``objects_500_ratio`` for
+``--objects 500``). CPU times are the process CPU time of each step: on a shared machine the wall
+time also counts other processes' time slices.
 """
 
 from __future__ import annotations
@@ -147,8 +150,11 @@ def run(args: argparse.Namespace) -> int:
     inter = run_perf(office_clip.motion, office, verbose=False)
     print(format_perf(inter))
     out["interaction"] = inter
-    for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median"):
+    for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median",
+              "adapter_cpu_ms_median", "adapter_cpu_ms_p99"):
         out[k] = inter[k]
+    out["adapter_over_lower_bound"] = inter["adapter_ms_median"] / inter["lower_bound_ms_median"]
+    print(f"  adapter / lower bound (medians): {out['adapter_over_lower_bound']:.2f}")
 
     walk = _walk_clip(args.walk)
     if walk is not None:
@@ -198,13 +204,19 @@ def run(args: argparse.Namespace) -> int:
         out["objects"] = ob
         out[f"objects_{n}_ratio"] = ob[f"objects_{n}_ratio"]
     if args.stream_frames > 0:
-        print(f"\n== memory: {args.stream_frames} frames streamed through one adapter ==")
+        print(f"\n== memory and latency: {args.stream_frames} frames streamed through one adapter ==")
         st = stream_rss_growth(office_clip.motion, office, args.stream_frames)
         print(f"  RSS {st['stream_rss_before_mb']:.0f} -> {st['stream_rss_after_mb']:.0f} MB "
               f"(growth {st['stream_rss_growth_mb']:.1f} MB), "
               f"{st['stream_ms_per_frame']:.3f} ms/frame")
+        print(f"  per frame: wall median {st['stream_ms_median']:.3f} ms, p99 "
+              f"{st['stream_ms_p99']:.3f} ms (x{st['stream_ms_p99_over_median']:.2f}); CPU median "
+              f"{st['stream_cpu_ms_median']:.3f} ms, p99 {st['stream_cpu_ms_p99']:.3f} ms "
+              f"(x{st['stream_cpu_ms_p99_over_median']:.2f})")
         out["stream"] = st
-        out["stream_rss_growth_mb"] = st["stream_rss_growth_mb"]
+        for k in ("stream_rss_growth_mb", "stream_ms_p99_over_median",
+                  "stream_cpu_ms_p99_over_median"):
+            out[k] = st[k]
     if args.json:
         write_output(args.json, json.dumps(out, indent=2) + "\n", "perf")
         print(f"\nwrote {args.json}")

@@ -50,7 +50,9 @@ def run_perf(motion: Motion, pair: Any, roles: Any = None, config: AdapterConfig
              warmup: int = 20, verbose: bool = True) -> dict[str, Any]:
     """Adapt ``motion`` in ``pair`` and return latency statistics (ms) and solver iterations.
 
-    Keys: adapter_ms_median, adapter_ms_p99, adapter_ms_mean, lower_bound_ms_median,
+    Keys: adapter_ms_median, adapter_ms_p99, adapter_ms_mean (wall), adapter_cpu_ms_median,
+    adapter_cpu_ms_p99 (process CPU time of each step: on a shared machine the wall time also
+    counts other processes' time slices), lower_bound_ms_median,
     lower_bound_ms_p99, stage_ms_median {stage: ms}, stage_ms_p99, iterations_median {stage: n},
     iterations_max, frames, joints, objects.
     """
@@ -61,7 +63,11 @@ def run_perf(motion: Motion, pair: Any, roles: Any = None, config: AdapterConfig
     for i in range(min(warmup, len(motion))):  # compile / load the numba cache, warm buffers
         ad.step(motion.frame(i), dt=dt)
     ad.reset()
-    diags = [ad.step(f, dt=dt) for f in motion.frames()]
+    diags, cpu = [], np.empty(len(motion))
+    for i, f in enumerate(motion.frames()):
+        c0 = time.process_time()
+        diags.append(ad.step(f, dt=dt))
+        cpu[i] = 1e3 * (time.process_time() - c0)
     total = np.array([d.time_ms_total for d in diags])
     stage = {s: np.array([d.time_ms.get(s, 0.0) for d in diags]) for s in STAGES}
     its = {s: np.array([d.iterations.get(s, 0) for d in diags])
@@ -74,6 +80,8 @@ def run_perf(motion: Motion, pair: Any, roles: Any = None, config: AdapterConfig
         "adapter_ms_median": float(np.median(total)),
         "adapter_ms_p99": float(np.percentile(total, 99)),
         "adapter_ms_mean": float(np.mean(total)),
+        "adapter_cpu_ms_median": float(np.median(cpu)),
+        "adapter_cpu_ms_p99": float(np.percentile(cpu, 99)),
         "lower_bound_ms_median": float(np.median(lb)),
         "lower_bound_ms_p99": float(np.percentile(lb, 99)),
         "stage_ms_median": {s: float(np.median(v)) for s, v in stage.items()},
@@ -91,6 +99,8 @@ def format_perf(res: dict[str, Any]) -> str:
     lines = [f"adapter: {res['frames']} frames, {res['joints']} joints, {res['objects']} objects",
              f"  per frame   median {res['adapter_ms_median']:.3f} ms   "
              f"p99 {res['adapter_ms_p99']:.3f} ms   mean {res['adapter_ms_mean']:.3f} ms",
+             f"  CPU time    median {res['adapter_cpu_ms_median']:.3f} ms   "
+             f"p99 {res['adapter_cpu_ms_p99']:.3f} ms (other processes' time slices excluded)",
              f"  lower bound median {res['lower_bound_ms_median']:.3f} ms   "
              f"p99 {res['lower_bound_ms_p99']:.3f} ms (FK + mappings + signed distances)",
              "  stage       median ms   p99 ms"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -182,8 +183,12 @@ def test_perf_benchmark_runs_and_writes_its_keys(cmu_dir, tmp_path, capsys):
     assert main(["perf", "--json", str(out), "--stream-frames", "300", "--objects", "12"]) == 0
     d = json.loads(out.read_text())
     for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median", "first_step_ms",
-              "objects_12_ratio"):
+              "objects_12_ratio", "adapter_cpu_ms_median", "adapter_over_lower_bound",
+              "stream_ms_p99_over_median", "stream_cpu_ms_p99_over_median"):
         assert d[k] > 0
+    assert math.isclose(d["adapter_over_lower_bound"],
+                        d["adapter_ms_median"] / d["lower_bound_ms_median"])
+    assert d["adapter_cpu_ms_p99"] >= d["adapter_cpu_ms_median"]
     assert d["stream"]["stream_frames"] == 300 and "stream_rss_growth_mb" in d
     assert d["objects"]["objects_12_ms_median"] > 0
     assert d["adapter_ms_p99"] >= d["adapter_ms_median"]

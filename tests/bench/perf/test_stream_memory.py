@@ -20,4 +20,7 @@ def test_first_step_and_stream_report(cmu_dir) -> None:
     assert st["stream_rss_before_mb"] > 0 and st["stream_rss_after_mb"] > 0
     assert math.isclose(st["stream_rss_growth_mb"],
                         st["stream_rss_after_mb"] - st["stream_rss_before_mb"])
+    for k in ("stream_ms", "stream_cpu_ms"):  # latency over the stream: consistent statistics
+        med, p99 = st[f"{k}_median"], st[f"{k}_p99"]
+        assert 0 < med <= p99 and math.isclose(st[f"{k}_p99_over_median"], p99 / med)
     assert rss_mb() > 10  # a Python process with numpy holds more than 10 MB
