@@ -136,6 +136,8 @@ def _placement(notes: dict[str, Any]) -> str:
     pl = notes.get("placement")
     if not pl:
         return "none"
+    if not pl.get("moved", True):  # checked and kept where it was captured
+        return "as captured"
     sx, sy = pl["shift_m"][:2]
     return f"yaw {pl['yaw_deg']:+.0f} deg, shift ({sx:+.2f}, {sy:+.2f}) m"
 

@@ -224,3 +224,14 @@ def test_markdown_cells_and_compact_anomaly() -> None:
     assert "| 0 · 3 / 7 |" in line and "| 0.0 · 2.1 / 20.0 |" in line
     assert "| 1.00 · 0.50 / n/a |" in line and line.endswith("| - |")
     assert "| 0.25 / 0.25 |" in line  # the CPU time per frame, not the wall clock's 0.5
+
+
+def test_placement_cell_of_a_clip_kept_as_captured() -> None:
+    """A clip that fits the room as captured (02_01 in the corridor) is a row, not a KeyError."""
+    from bench.studies.corpus import _placement
+
+    assert _placement({"placement": {"moved": False, "reason": "fits as captured"}}) == \
+        "as captured"
+    assert _placement({"placement": {"moved": True, "yaw_deg": 89.6, "shift_m": [4.0, -0.004],
+                                     "reason": "x"}}) == "yaw +90 deg, shift (+4.00, -0.00) m"
+    assert _placement({}) == "none"
