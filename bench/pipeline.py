@@ -238,7 +238,7 @@ def load_pair_arg(arg: str | os.PathLike):
 
 
 def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps", config=None,
-               roles=None, physics: bool = False) -> AdaptResult:
+               roles=None, physics: bool = False, reuse_user: bool = False) -> AdaptResult:
     """Adapt ``clip`` from ``pair.local`` to ``pair.remote`` with ``method`` and measure both sides.
 
     ``method`` is a registered name or MODULE:NAME (bench.methods); it gets ``config`` (an
@@ -246,7 +246,8 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     stream's fault handling (held, flagged frames; their one-line reports in
     ``metrics["method_faults"]``). ``physics`` adds the root residual of bench.probe.residual
     (force/torque MuJoCo's inverse dynamics needs at the root beyond what the contacts can give,
-    N/kg) to both blocks, ~0.4 ms/frame.
+    N/kg) to both blocks, ~0.4 ms/frame. ``reuse_user``: the user's probe and metrics come from
+    the per-process cache (bench.evaluation.evaluate.cached_user_side; sweeps), same numbers.
     """
     if isinstance(clip, Motion):
         clip = LoadedClip(clip, labels)
@@ -264,7 +265,7 @@ def adapt_clip(pair, clip: LoadedClip | Motion, labels=None, method: str = "tps"
     targets = run.targets_O
     ev = evaluate(motion, avatar, pair, roles, labels=labels,
                   targets=targets if np.isfinite(targets).any() else None, timing_ms=timing,
-                  physics=physics)
+                  physics=physics, reuse_user=reuse_user)
     metrics: dict[str, Any] = {
         "method": run.method,
         "clip": clip.name,

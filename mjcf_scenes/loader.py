@@ -311,7 +311,12 @@ def load_pair(directory: str | Path) -> SpacePair:
     for f in ("local.xml", "remote.xml"):
         if not (d / f).is_file():
             raise SceneError(f"{d}: a scene pair folder needs {f}")
-    local, remote = load_scene(d / "local.xml"), load_scene(d / "remote.xml")
+    return check_pair(d, load_scene(d / "local.xml"), load_scene(d / "remote.xml"))
+
+
+def check_pair(d: Path, local: Scene, remote: Scene) -> SpacePair:
+    """The pair folder ``d`` of two loaded scenes, validated as :func:`load_pair` does (the same
+    objects on both sides, control points that pair up); sweeps load the local scene once."""
     for a, b, an, bn in ((local, remote, "local", "remote"), (remote, local, "remote", "local")):
         for name in a.objects:
             if name not in b.objects:

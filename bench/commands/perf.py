@@ -10,8 +10,9 @@ MuJoCo probe throughput and the cost of the metrics per frame; total ``adapt`` t
 ``adapter_cpu_ms_p99`` refer to the office interaction clip; ``first_step_ms``,
 ``stream_rss_growth_mb`` and the stream's latency ``stream_ms_p99_over_median``,
 ``stream_cpu_ms_p99_over_median`` over ``--stream-frames`` frames, ``objects_500_ratio`` for
-``--objects 500``). CPU times are the process CPU time of each step: on a shared machine the wall
-time also counts other processes' time slices.
+``--objects 500``, ``sweep_cells_per_min`` for issue 17's 16-cell sweep with
+``--sweep-workers`` processes). CPU times are the process CPU time of each step: on a shared
+machine the wall time also counts other processes' time slices.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from bench.perf.adapter_latency import format_perf, run_perf
 from bench.perf.mapping_timing import bench_mapping, per_call_us
 from bench.perf.objects_scaling import objects_ratio
 from bench.perf.stream_memory import first_step, stream_rss_growth
+from bench.perf.sweep_throughput import DEFAULT_GRID, sweep_throughput
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
 from bench.probe.probe import Probe
 
@@ -54,6 +56,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--objects", type=int, default=500,
                    help="objects for objects_<N>_ratio: the office clip with its 2 objects and "
                         "with 2 + far clutter boxes (default: 500; 0 skips it)")
+    p.add_argument("--sweep-workers", type=flags.integer(0, 256), default=2, metavar="N",
+                   help="processes for sweep_cells_per_min: the 16-cell sweep --pair office "
+                        "--size=-0.3:0.3:0.2 --yaw=-90:90:60 --object chair_1 --method tps "
+                        "(default: 2; 0 skips it)")
     flags.add_force(p, "the --json file")
 
 
@@ -217,6 +223,17 @@ def run(args: argparse.Namespace) -> int:
         for k in ("stream_rss_growth_mb", "stream_ms_p99_over_median",
                   "stream_cpu_ms_p99_over_median"):
             out[k] = st[k]
+    if args.sweep_workers > 0:
+        g = DEFAULT_GRID
+        print(f"\n== sweep: --size={g['sizes']} --yaw={g['yaws']} --object {g['object']} "
+              f"--method {g['method']} ({g['clip']} clip), {args.sweep_workers} workers ==")
+        sw = sweep_throughput(args.sweep_workers, progress=True)
+        print(f"  {sw['sweep_cells']:.0f} cells in {sw['sweep_wall_s']:.1f} s: "
+              f"{sw['sweep_cells_per_min']:.1f} cells/min (one cell "
+              f"{sw['sweep_cell_seconds_median']:.2f} s); the 676-cell paper grid would take "
+              f"{sw['paper_grid_minutes']:.1f} min")
+        out["sweep"] = sw
+        out["sweep_cells_per_min"] = sw["sweep_cells_per_min"]
     if args.json:
         write_output(args.json, json.dumps(out, indent=2) + "\n", "perf")
         print(f"\nwrote {args.json}")

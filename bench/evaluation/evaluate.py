@@ -32,6 +32,8 @@ contact (precision), no step (stride), too few frames (differences); never a per
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -42,7 +44,7 @@ import metrics as M
 from adapter.motion.roles import KEY_JOINTS
 from adapter.motion.skeleton import Motion
 from bench.errors import BenchError
-from bench.probe.cache import probe_for
+from bench.probe.cache import motion_key, probe_for, scene_key
 from bench.probe.probe import ProbeResult
 from bench.probe.residual import root_residual
 
@@ -135,9 +137,66 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
     }
 
 
+@dataclass(frozen=True, eq=False)
+class UserSide:
+    """What evaluation measures of the user alone (the same in every cell of a sweep's clip):
+    the probe of the user in the local room, the reference and geometric contacts (F, 5)
+    (object index, -1 none), their error, the frames in contact and the user's summary."""
+
+    probe: ProbeResult
+    ref: np.ndarray
+    geo: np.ndarray
+    contact: np.ndarray
+    summary: dict[str, Any]
+    room: np.ndarray | None
+
+
+def user_side(user: Motion, local: Any, roles: Roles, labels: Any = None,
+              physics: bool = False) -> UserSide:
+    """Probe ``user`` in the ``local`` scene and compute its summary block (see evaluate)."""
+    F = len(user)
+    ur = probe_for(local, user.skeleton, roles).measure_motion(user)
+    user_geo = M.contacts_from_distance(ur.key_dist)
+    if labels is not None:
+        user_ref = M.contacts_from_labels(label_matrix(labels, F), ur.object_names)
+    else:
+        user_ref = user_geo
+    user_err = M.contact_error(user_ref, dist=ur.key_dist)
+    user_contact = (user_ref >= 0).any(axis=1)
+    room = _room(local)
+    s_user = _side(ur, user, roles, user_ref, user_geo, user_err, np.zeros(F), user_contact,
+                   room)
+    if physics:
+        s_user.update(root_residual(probe_for(local, user.skeleton, roles), user).summary())
+    return UserSide(ur, user_ref, user_geo, user_contact, s_user, room)
+
+
+_USER_SIDES: OrderedDict[tuple, UserSide] = OrderedDict()
+USER_SIDE_CACHE_SIZE = 4  # clips of a sweep in one worker; a long clip's arrays are big
+
+
+def cached_user_side(user: Motion, local: Any, roles: Roles, labels: Any = None,
+                     physics: bool = False) -> UserSide:
+    """:func:`user_side`, computed once per process for the same content (the local scene's
+    MJCF, the motion's frames, roles, labels and ``physics``) and then reused: every cell of a
+    sweep's clip measures the same user in the same room. Keys are content hashes, so a clip
+    or scene changed in place is measured anew."""
+    lab = None if labels is None else hashlib.sha1(
+        "\x1f".join(label_matrix(labels, len(user)).ravel().tolist()).encode()).hexdigest()
+    key = (scene_key(local), motion_key(user), repr(roles), lab, bool(physics))
+    hit = _USER_SIDES.get(key)
+    if hit is not None:
+        _USER_SIDES.move_to_end(key)
+        return hit
+    side = _USER_SIDES[key] = user_side(user, local, roles, labels, physics)
+    while len(_USER_SIDES) > USER_SIDE_CACHE_SIZE:
+        _USER_SIDES.popitem(last=False)
+    return side
+
+
 def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any = None,
              targets: np.ndarray | None = None, timing_ms: np.ndarray | None = None,
-             physics: bool = False) -> EvalResult:
+             physics: bool = False, reuse_user: bool = False) -> EvalResult:
     """Probe ``user`` in ``pair.local`` and ``avatar`` in ``pair.remote``; metrics of both.
 
     ``labels``: per-frame contact object per key joint (see :func:`label_matrix`);
@@ -145,26 +204,21 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
     contact error (else its distance to the remote object surface); ``timing_ms`` (F,)
     adapter time per frame, summarised into the avatar block; ``physics``: also the root
     residual (bench.probe.residual, ~0.2 ms/frame per side) as root_force_* / root_torque_median.
+    ``reuse_user``: take the user side from the per-process cache (:func:`cached_user_side`:
+    sweeps, whose cells share a clip and a local room); the numbers are the same.
     """
     if len(user) != len(avatar):
         raise BenchError(f"evaluate: user has {len(user)} frames, avatar {len(avatar)}")
     if user.skeleton.n_joints != avatar.skeleton.n_joints:
         raise BenchError("evaluate: user and avatar skeletons differ in joint count")
     F = len(user)
-    ur = probe_for(pair.local, user.skeleton, roles).measure_motion(user)
+    us = (cached_user_side if reuse_user else user_side)(user, pair.local, roles, labels, physics)
+    ur, user_ref, user_contact = us.probe, us.ref, us.contact
     ar = probe_for(pair.remote, avatar.skeleton, roles).measure_motion(avatar)
     lnames, rnames = ur.object_names, ar.object_names
     to_remote = np.array([rnames.index(n) if n in rnames else -1 for n in lnames] + [-1])
-
-    user_geo = M.contacts_from_distance(ur.key_dist)
-    if labels is not None:
-        user_ref = M.contacts_from_labels(label_matrix(labels, F), lnames)
-    else:
-        user_ref = user_geo
     avatar_ref = to_remote[np.where(user_ref >= 0, user_ref, len(lnames))]
     avatar_geo = M.contacts_from_distance(ar.key_dist)
-
-    user_err = M.contact_error(user_ref, dist=ur.key_dist)
     key = roles.key_joints()
     if targets is not None:
         targets = np.asarray(targets, dtype=float)
@@ -174,16 +228,13 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
     else:
         avatar_err = M.contact_error(avatar_ref, dist=ar.key_dist)
 
-    user_contact = (user_ref >= 0).any(axis=1)
-    s_user = _side(ur, user, roles, user_ref, user_geo, user_err, np.zeros(F), user_contact,
-                   _room(pair.local))
+    s_user = dict(us.summary)
     s_av = _side(ar, avatar, roles, avatar_ref, avatar_geo, avatar_err, ur.furniture_depth,
                  user_contact, _room(pair.remote))
     su, sa = s_user["step_length_mean_m"], s_av["step_length_mean_m"]
     s_av["step_length_ratio"] = None if su is None or sa is None else M.ratio(sa, su)
     if physics:
 
-        s_user.update(root_residual(probe_for(pair.local, user.skeleton, roles), user).summary())
         s_av.update(root_residual(probe_for(pair.remote, avatar.skeleton, roles),
                                   avatar).summary())
     if timing_ms is not None:

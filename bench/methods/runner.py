@@ -22,6 +22,7 @@ load, enough to move a short clip's median 10x), the CPU time only what ``step``
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -34,6 +35,8 @@ from bench.methods.registry import MethodError, load_factory, parse_method
 
 FAULT_FLAGS = ("method_unavailable", "method_error", "bad_output", "nonfinite_output")
 UNIT_QUAT_TOL = 0.1  # |‖q‖ - 1| above this is not a rotation (same bound as the adapter's input)
+# squared norms strictly inside these pass without the exact test (margins far above rounding)
+_N2_LO, _N2_HI = (1.0 - UNIT_QUAT_TOL + 1e-6) ** 2, (1.0 + UNIT_QUAT_TOL - 1e-6) ** 2
 
 
 @dataclass
@@ -180,14 +183,19 @@ def _record(out: Any, J: int, ms: float) -> tuple[MethodFrame | None, tuple[str,
     if root.shape != (3,) or q.shape != (J, 4):
         return None, ("bad_output", f"root_pos shape {root.shape}, rotations shape {q.shape}; "
                                     f"expected (3,) and ({J}, 4)")
-    if not (np.isfinite(root).all() and np.isfinite(q).all()):
+    # fast screens first (a NaN/inf anywhere makes the sum non-finite; squared norms near 1),
+    # the exact checks only when a screen fails: the same verdicts, ~3x cheaper per frame
+    if not math.isfinite(float(root.sum()) + float(q.sum())) and not (
+            np.isfinite(root).all() and np.isfinite(q).all()):
         bad = "root_pos" if not np.isfinite(root).all() else "rotations"
         return None, ("nonfinite_output", f"non-finite values in {bad}")
-    norm = np.linalg.norm(q, axis=1)
-    worst = int(np.argmax(np.abs(norm - 1.0)))
-    if abs(norm[worst] - 1.0) > UNIT_QUAT_TOL:
-        return None, ("bad_output", f"rotations[{worst}] is not a unit quaternion (norm "
-                                    f"{norm[worst]:.3g})")
+    n2 = np.einsum("ij,ij->i", q, q)
+    if not (_N2_LO < n2.min() and n2.max() < _N2_HI):
+        norm = np.linalg.norm(q, axis=1)
+        worst = int(np.argmax(np.abs(norm - 1.0)))
+        if abs(norm[worst] - 1.0) > UNIT_QUAT_TOL:
+            return None, ("bad_output", f"rotations[{worst}] is not a unit quaternion (norm "
+                                        f"{norm[worst]:.3g})")
     d = getattr(out, "diagnostics", None)
     diag = dict(d) if isinstance(d, Mapping) else {}
 

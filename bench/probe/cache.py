@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from adapter.motion.roles import Roles
-from adapter.motion.skeleton import Skeleton
+from adapter.motion.skeleton import Motion, Skeleton
 from bench.probe.probe import Probe
 
 _PROBES: OrderedDict[tuple[str, str], Probe] = OrderedDict()
@@ -38,6 +38,21 @@ def _scene_key(scene: Any) -> str:
     else:
         text = str(scene)
     return hashlib.sha1(text.encode()).hexdigest()
+
+
+def motion_key(motion: Motion) -> str:
+    """Hash of a motion's content (skeleton, rate, root positions and rotations): the key of
+    what is measured once per clip and reused (bench.evaluation.evaluate's user side)."""
+    h = hashlib.sha1(_skeleton_key(motion.skeleton).encode())
+    h.update(repr(float(motion.fps)).encode())
+    h.update(np.ascontiguousarray(motion.root_pos, dtype=float).tobytes())
+    h.update(np.ascontiguousarray(motion.rotations, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def scene_key(scene: Any) -> str:
+    """Content hash of a scene (its MJCF text and path), as the probe cache keys it."""
+    return _scene_key(scene)
 
 
 def probe_for(scene: Any, skeleton: Skeleton, roles: Roles) -> Probe:

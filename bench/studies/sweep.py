@@ -43,15 +43,12 @@ from typing import Any
 
 import mujoco
 import numpy
-import numpy as np
 from tqdm import tqdm
 
 from adapter.config import AdapterConfig
-from bench import pipeline
 from bench.io import remove_stale_temps
 from bench.locks import folder_lock
-from bench.pipeline import adapt_clip
-from bench.spaces.variants import VariantError, VariantSpec, write_pair
+from bench.spaces.variants import VariantError
 from bench.studies.sweep_folder import (  # noqa: F401 - the cell store is re-exported
     AXES,
     SweepError,
@@ -67,7 +64,14 @@ from bench.studies.sweep_folder import (  # noqa: F401 - the cell store is re-ex
     write_cell,
     write_results,
 )
-from mjcf_scenes.loader import load_pair, load_scene, pair_dir
+from bench.studies.sweep_worker import (  # noqa: F401 - the cell functions are re-exported
+    build_pair,
+    flatten_metrics,
+    load_clip,
+    reference_cell,
+    run_cell,
+)
+from mjcf_scenes.loader import load_scene, pair_dir
 
 STATUS_OK = "ok"
 STATUS_INVALID = "invalid_variant"
@@ -268,81 +272,6 @@ def pair_objects(pair_dir: str) -> tuple[str, ...]:
     """Object names of a pair folder's local scene (loading it: a broken MJCF is one
     SceneError line naming the file, once, instead of an error in every cell)."""
     return tuple(load_scene(Path(pair_dir) / "local.xml").object_names)
-
-
-@functools.lru_cache(maxsize=8)
-def load_clip(clip: str):
-    """The clip as ``bench.pipeline.LoadedClip`` (grounded, rest frame dropped), once per process.
-
-    ``default`` is the embedded generated clip (bench.motion_gen.generator) with its labels; a motion file
-    with ``CLIP.labels.csv`` beside it loads those labels too (bench.pipeline.load_clip).
-    """
-
-    if clip == "default":
-        return pipeline.default_clip()[0]
-    if not Path(clip).exists():
-        raise SweepError(f"--motion {clip}: file not found")
-    return pipeline.load_clip(clip)
-
-
-def build_pair(cell: Cell):
-    """The SpacePair of a cell: the pair's local.xml and its variant as remote.xml."""
-
-    spec = VariantSpec(size=cell.size, yaw_deg=cell.yaw_deg, object=cell.object,
-                       cp_count=cell.cp_count, seat_raise_m=cell.seat_raise_m)
-    # the variant's folder is named after the source pair, so results carry its name (pair_name)
-    name = Path(cell.pair).resolve().name or "pair"
-    d = write_pair(Path(cell.pair) / "local.xml", scratch_dir() / name, spec)
-    return load_pair(d)
-
-
-def run_cell(cell: Cell) -> dict[str, Any]:
-    """Production cell: variant -> adapt_clip in memory -> flat metrics row."""
-
-    clip = load_clip(cell.clip)
-    pair = build_pair(cell)
-    config = AdapterConfig().replace(**dict(cell.params)) if cell.params else None
-    result = adapt_clip(pair, clip, method=cell.method, config=config)
-    return flatten_metrics(result.metrics)
-
-
-def flatten_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
-    """metrics.json -> flat row: avatar block as-is, user block with ``user_``, scalars on top."""
-    row: dict[str, Any] = {}
-    for k, v in metrics.items():
-        if k == "avatar":
-            row.update(_flat(v, ""))
-        elif k == "user":
-            row.update(_flat(v, "user_"))
-        elif isinstance(v, dict):
-            row.update(_flat(v, f"{k}_"))
-        elif k != "method":
-            row[k] = _value(v)
-    return row
-
-
-def _flat(block: dict[str, Any], prefix: str) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in block.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}_"))
-        else:
-            out[f"{prefix}{k}"] = _value(v)
-    return out
-
-
-def _value(v: Any) -> Any:
-    if isinstance(v, bool) or v is None or isinstance(v, str):
-        return v
-    if isinstance(v, int | float):
-        return float(v)
-    if isinstance(v, np.generic):
-        return float(v) if not isinstance(v, np.bool_) else bool(v)
-    if isinstance(v, np.ndarray):
-        return json.dumps(v.tolist())
-    if isinstance(v, list | tuple):
-        return json.dumps(list(v))
-    return str(v)
 
 
 # ---------------------------------------------------------------- the runner

@@ -37,7 +37,7 @@ Modules: ``spec`` the axes, ``layout`` reads a compiled scene, ``edits`` and
 from bench.spaces.variants.control_points import cp_subset, farthest_point_order
 from bench.spaces.variants.layout import SceneLayout, check_variant, layout
 from bench.spaces.variants.spec import VariantError, VariantSpec
-from bench.spaces.variants.variant import make_variant, variant_xml, write_pair
+from bench.spaces.variants.variant import local_xml, make_variant, variant_xml, write_pair
 
 __all__ = [
     "SceneLayout",
@@ -47,6 +47,7 @@ __all__ = [
     "cp_subset",
     "farthest_point_order",
     "layout",
+    "local_xml",
     "make_variant",
     "variant_xml",
     "write_pair",

@@ -176,16 +176,25 @@ def variant_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
     return out if keep is None else _keep_cps(out, spec.object, keep)
 
 
-def write_pair(local_xml_path: str | Path, out_dir: str | Path, spec: VariantSpec) -> Path:
-    """Write a pair folder (local.xml with absolute asset paths + the variant as remote.xml)."""
+def local_xml(local_xml_path: str | Path, spec: VariantSpec) -> str:
+    """MJCF text of a variant pair's local side: the local scene with absolute asset paths and,
+    with ``spec.cp_count``, the same control-point subset as the remote (chosen on local
+    points). It depends on the spec's ``object`` and ``cp_count`` only."""
     path = Path(local_xml_path)
-    remote = variant_xml(path, spec)
     root = ET.fromstring(path.read_text())
     _absolutize_assets(root, path.parent.resolve())
     local = ET.tostring(root, encoding="unicode")
     if spec.cp_count is not None:  # the same subset on the local side (chosen on local points)
         lay = layout(*_compile(local, str(path)))
         local = _keep_cps(local, spec.object, cp_subset(lay, spec, str(path)))
+    return local
+
+
+def write_pair(local_xml_path: str | Path, out_dir: str | Path, spec: VariantSpec) -> Path:
+    """Write a pair folder (local.xml with absolute asset paths + the variant as remote.xml)."""
+    path = Path(local_xml_path)
+    remote = variant_xml(path, spec)
+    local = local_xml(path, spec)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for fname, txt in (("local.xml", local), ("remote.xml", remote)):

@@ -180,7 +180,8 @@ def test_demo_runs_three_methods(tmp_path: Path, capsys):
 def test_perf_benchmark_runs_and_writes_its_keys(cmu_dir, tmp_path, capsys):
     """The benchmark itself must keep working (its figures go in README); no timing asserted."""
     out = tmp_path / "perf.json"
-    assert main(["perf", "--json", str(out), "--stream-frames", "300", "--objects", "12"]) == 0
+    assert main(["perf", "--json", str(out), "--stream-frames", "300", "--objects", "12",
+                 "--sweep-workers", "0"]) == 0  # the sweep: tests/bench/perf
     d = json.loads(out.read_text())
     for k in ("adapter_ms_median", "adapter_ms_p99", "lower_bound_ms_median", "first_step_ms",
               "objects_12_ratio", "adapter_cpu_ms_median", "adapter_over_lower_bound",
