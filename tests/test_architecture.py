@@ -16,7 +16,6 @@ MAX_LINES = 500
 # Modules still over MAX_LINES, each to be split by concept, with the ceiling they may not pass
 # meanwhile; remove an entry when its module is split (the test says so).
 OVERSIZE: dict[str, int] = {
-    "bench.studies.sweep": 650,
 }
 # Optional dependencies: the only imports allowed inside functions (each with an install hint).
 OPTIONAL = ("ray", "imageio", "matplotlib", "mujoco.egl", "mujoco.osmesa", "optuna", "mink", "pybvh")
