@@ -131,10 +131,17 @@ def refine_tips(cfg: AdapterConfig, parents: np.ndarray, effectors: np.ndarray, 
     "refined_<effector>" to ``flags`` (if given); True if a rotation was changed.
     """
     pos, Rw = ws.pos, ws.Rw
-    tip_pos = tips.world(pos, Rw)
-    depth = scene_tip_depths(remote, tip_pos)
-    if not np.any(depth > cfg.refine_eps):
-        return False
+    if remote.geoms is not None:  # tips and depths in one compiled call (most frames end here)
+        tip_pos, depth = np.empty((len(tips.owner), 3)), np.empty(len(tips.owner))
+        deepest = _world_tip_depths(pos, Rw, tips.owner, tips.offset, remote.geoms, remote.aabbs,
+                                    remote.tops, remote.floor_z, tip_pos, depth)
+        if not deepest > cfg.refine_eps:
+            return False
+    else:
+        tip_pos = tips.world(pos, Rw)
+        depth = scene_tip_depths(remote, tip_pos)
+        if not np.any(depth > cfg.refine_eps):
+            return False
     if cfg.refine_mode == "excess":
         tips_u = tips.world(ws.pos_user, ws.Rw_user)
         du = scene_tip_depths(local, tips_u)
@@ -152,6 +159,22 @@ def refine_tips(cfg: AdapterConfig, parents: np.ndarray, effectors: np.ndarray, 
         if flags is not None:
             flags.append(f"refined_{LIMB_NAMES[k]}")
     return changed
+
+
+@njit(cache=True)
+def _world_tip_depths(pos, Rw, owner, offset, G, aabbs, tops, floor_z, tip_pos, depth):
+    """``Tips.world`` into tip_pos (K, 3) and ``scene_tip_depths`` into depth (K,); returns the
+    largest depth (m)."""
+    for k in range(owner.shape[0]):
+        j = owner[k]
+        for a in range(3):
+            tip_pos[k, a] = pos[j, a] + (Rw[j, a, 0] * offset[k, 0] + Rw[j, a, 1] * offset[k, 1]
+                                         + Rw[j, a, 2] * offset[k, 2])
+    tip_depths_into(tip_pos, G, aabbs, tops, floor_z, depth)
+    deepest = -np.inf
+    for k in range(owner.shape[0]):
+        deepest = max(deepest, depth[k])
+    return deepest
 
 
 class TemporalBlend:

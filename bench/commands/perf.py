@@ -148,9 +148,11 @@ def run(args: argparse.Namespace) -> int:
     print("\n== a new adapter: construction (numba kernels loaded) and its first step ==")
     fs = first_step(office_clip.motion, office)  # first adapter work of this process
     print(f"  construct {fs['adapter_construct_ms']:.1f} ms, first step "
-          f"{fs['first_step_ms']:.2f} ms, second step {fs['second_step_ms']:.2f} ms")
+          f"{fs['first_step_ms']:.2f} ms (CPU {fs['first_step_cpu_ms']:.2f} ms), second step "
+          f"{fs['second_step_ms']:.2f} ms")
     out["first_step"] = fs
     out["first_step_ms"] = fs["first_step_ms"]
+    out["first_step_cpu_ms"] = fs["first_step_cpu_ms"]
 
     print("\n== adapter, generated office interaction clip ==")
     inter = run_perf(office_clip.motion, office, verbose=False)
@@ -211,7 +213,8 @@ def run(args: argparse.Namespace) -> int:
         out[f"objects_{n}_ratio"] = ob[f"objects_{n}_ratio"]
     if args.stream_frames > 0:
         print(f"\n== memory and latency: {args.stream_frames} frames streamed through one adapter ==")
-        st = stream_rss_growth(office_clip.motion, office, args.stream_frames)
+        st = stream_rss_growth(office_clip.motion, office, args.stream_frames,
+                               progress=not getattr(args, "quiet", False))
         print(f"  RSS {st['stream_rss_before_mb']:.0f} -> {st['stream_rss_after_mb']:.0f} MB "
               f"(growth {st['stream_rss_growth_mb']:.1f} MB), "
               f"{st['stream_ms_per_frame']:.3f} ms/frame")

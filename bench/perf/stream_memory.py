@@ -34,18 +34,20 @@ def rss_mb() -> float:
 
 
 def first_step(motion: Motion, pair: Any) -> dict[str, float]:
-    """Construction time (ms) of an Adapter and the time (ms) of its first and second step."""
+    """Construction time (ms) of an Adapter and the time (ms) of its first and second step, wall
+    and process CPU (``first_step_cpu_ms``: without other processes' time slices)."""
     roles = roles_for(motion.skeleton)
     dt = 1.0 / motion.fps
+    f0, f1 = motion.frame(0), motion.frame(1)
     t0 = time.perf_counter()
     ad = Adapter(pair, motion.skeleton, roles)
-    t1 = time.perf_counter()
-    ad.step(motion.frame(0), dt=dt)
-    t2 = time.perf_counter()
-    ad.step(motion.frame(1), dt=dt)
+    t1, c1 = time.perf_counter(), time.process_time()
+    ad.step(f0, dt=dt)
+    t2, c2 = time.perf_counter(), time.process_time()
+    ad.step(f1, dt=dt)
     t3 = time.perf_counter()
     return {"adapter_construct_ms": 1e3 * (t1 - t0), "first_step_ms": 1e3 * (t2 - t1),
-            "second_step_ms": 1e3 * (t3 - t2)}
+            "first_step_cpu_ms": 1e3 * (c2 - c1), "second_step_ms": 1e3 * (t3 - t2)}
 
 
 def stream_rss_growth(motion: Motion, pair: Any, frames: int = 200_000,

@@ -13,7 +13,8 @@ def test_first_step_and_stream_report(cmu_dir) -> None:
     walk = read_bvh(cmu_dir / "07_01.bvh").drop_first().slice(0, 40)
     pair = make_pair({}, room_scale=1.1)
     fs = first_step(walk, pair)
-    assert set(fs) == {"adapter_construct_ms", "first_step_ms", "second_step_ms"}
+    assert set(fs) == {"adapter_construct_ms", "first_step_ms", "first_step_cpu_ms",
+                       "second_step_ms"}
     assert all(v > 0 and math.isfinite(v) for v in fs.values())
     st = stream_rss_growth(walk, pair, frames=120, progress=False)
     assert st["stream_frames"] == 120
