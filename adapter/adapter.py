@@ -238,28 +238,26 @@ class Adapter:
         energy["spine"], iters["spine"] = spine_stage(cfg, km, jt, ws, omega, targets_O, root1,
                                                       tmp)
         clock.lap("spine")
-        energy["limbs"], iters["limbs"], x_limb_prev = limb_stage(cfg, km, jt, ws, omega,
-                                                                  targets_P, targets_O, root1,
-                                                                  tmp)
-        reg = math.sqrt(cfg.lambda_p_limb)
-        if cfg.limb_clearance:  # beyond the paper: bones out of the remote furniture
-            self.clearance.push_out(ws, root1, reg, tmp, x_limb_prev, flags)
+        energy["limbs"], iters["limbs"], _ = limb_stage(cfg, km, jt, ws, omega, targets_P,
+                                                        targets_O, root1, tmp)
         clock.lap("limbs")
         if cfg.keep_effector_orientation:  # beyond the paper
             keep_effector_orientation(km, jt, ws, Rz, root1)
 
         # Sec. 8: lift penetrating hand/foot tips, then blend the corrections in time; the
         # blend lags a lift that grows, so what it left below a surface is lifted once more
-        # (not stored in the blend state: next frame blends the refined corrections again)
+        # (not stored in the blend state: next frame blends the refined corrections again).
+        # Beyond the paper: the limb clearance works on the blended pose (its correction is
+        # continuous and rate-limited by itself; blended, it would lag and let bones sink in)
         if cfg.refine:
             self._lift(flags)
         clock.lap("refine")
         alpha, out_root, out_q = self.blend(cfg, dt, ws.Rl_init, ws.Rl, root_init, root1)
-        if (cfg.refine or cfg.limb_clearance) and alpha > 0:
+        if (cfg.refine and alpha > 0) or cfg.limb_clearance:
             fk_into(km.parents, km.offsets, out_root, ws.Rl, ws.pos, ws.Rw)
-            moved = cfg.limb_clearance and self.clearance.push_out(ws, out_root, reg, 0.0,
-                                                                   None, None)
-            if cfg.refine:
+            moved = cfg.limb_clearance and self.clearance.push_out(
+                ws, out_root, omega, math.sqrt(cfg.lambda_p_limb), tmp, flags, dt)
+            if cfg.refine and (alpha > 0 or moved):
                 moved = self._lift(None) or moved
             if moved:
                 mats_to_quats(ws.Rl, out_q)

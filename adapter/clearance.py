@@ -1,11 +1,37 @@
 """Limb clearance (beyond the paper, extends Sec. 8; ``AdapterConfig.limb_clearance``).
 
 Sec. 8 rotates only penetrating hands and feet. This keeps the limb bones (upper arm, forearm,
-thigh, shin) out of the remote furniture: points sampled along each bone get the hinge
-lambda_clearance max(0, c - sd(p))^2 in a second pass of the Sec. 7.3 limb stage, where c is
-min(bone radius + margin, the user's own clearance at the same point in the local room), so only
-what the adaptation adds is pushed out. The signed distance is linearised at the pose (a
-half-space per point) and re-linearised ``limb_clearance_iters`` times.
+thigh, shin) out of the remote furniture: points sampled along each bone (CLEAR_DENSITY per
+bone radius) get the hinge lambda_clearance max(0, c - sd(p))^2 in a solve of each limb's two
+joints on the blended pose (after Sec. 8), where c is min(bone radius + margin, the user's own
+clearance at the same point in the local room), so only what the adaptation adds is pushed
+out. The signed distance is linearised (a half-space per point) and re-linearised
+``limb_clearance_iters`` times.
+
+Continuity (issue #16). The set of poses that clear a box is not convex: a thigh over a box
+edge can be lifted over the top or swung around the side, and the Sec. 7.3 limb problem leaves
+most of that freedom to a pose term of weight 1e-5 (a two-joint limb with a point target has a
+three-dimensional null space: swivel and two twists). The first version linearised at the
+pose of this frame's limb stage, whose bones are *inside* the furniture, where the gradient of
+the signed distance is the normal of the nearest face and flips between top and side across
+the box's medial planes; and every frame the solver could land anywhere on that null space.
+So the avatar switched between the two local minima: a shin jumped 10-39 cm between two frames
+in a thigh swept slowly across a box edge (tests/adapter/test_limb_clearance.py). Two changes
+fix it at the root:
+
+- continuation (warm start + linearisation at the previous solution): a limb whose bones cut
+  the furniture starts from the previous frame's limb solution applied to this frame's pose,
+  and its hinges are linearised *there*. That pose was outside the furniture (cleared one frame
+  ago, the user moved ~1 cm since), where the signed distance of a convex piece is C1, so the
+  normals turn continuously round an edge and the solution follows one branch;
+- conditioning: a term lambda_clearance_ref |x - x_L|^2 pulls the rotation displacements
+  toward this frame's plain limb-stage solution x_L (combined with the temporal term when that
+  is on), which makes the linearised problem strictly convex: a unique minimiser, continuous in
+  the input, and the smallest change of the paper's pose that clears.
+
+Hysteresis on the pushing geoms is not needed (a hinge within ``CLEAR_WINDOW_M`` of its
+clearance is kept in the problem, active or not, so the set changes only where the hinge is
+zero).
 """
 
 from __future__ import annotations
@@ -15,7 +41,7 @@ import math
 import numpy as np
 
 from adapter.config import AdapterConfig
-from adapter.kinematics import KinematicModel
+from adapter.kinematics import KinematicModel, fk_into
 from adapter.solver import (
     ClearanceTerms,
     LMSettings,
@@ -27,6 +53,27 @@ from adapter.solver import (
 )
 from adapter.stages import LIMB_NAMES, BodyJoints, Workspace
 from adapter.targets import SceneDistances, surface_normals
+
+#: m: a bone point within its clearance plus this of a piece gets a hinge (kept even while it
+#: is inactive: one linearisation then serves a step of this size)
+CLEAR_WINDOW_M = 0.03
+#: m: a user's ankle up to the first height above the floor is planted, fading out by the second
+PLANTED_Z_M = (0.12, 0.20)
+#: bone sample points per bone radius of length
+CLEAR_DENSITY = 2.0
+
+
+def rotvecs_to_mats(v: np.ndarray) -> np.ndarray:
+    """Rodrigues for a batch: rotation vectors (n, 3) rad -> rotation matrices (n, 3, 3)."""
+    th = np.linalg.norm(v, axis=1)
+    small = th < 1e-8
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th ** 2 / 6.0, np.sin(ths) / ths)
+    b = np.where(small, 0.5 - th ** 2 / 24.0, (1.0 - np.cos(ths)) / ths ** 2)
+    K = np.zeros((v.shape[0], 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return np.eye(3)[None] + a[:, None, None] * K + b[:, None, None] * (K @ K)
 
 
 class LimbClearance:
@@ -53,7 +100,7 @@ class LimbClearance:
                 p = int(km.parents[j])
                 rad = r_b if km.ancestor[int(mid), p] else r_a
                 length = float(np.linalg.norm(km.offsets[j]))
-                n = max(1, math.ceil(length / rad))
+                n = max(1, math.ceil(CLEAR_DENSITY * length / rad))
                 for i in range(1, n + 1):
                     joint.append(p)
                     off.append(km.offsets[j] * (i / n))
@@ -67,87 +114,211 @@ class LimbClearance:
         self._pt_eff = np.zeros(2, dtype=np.int64)
         self._no_reach = ReachTerms(np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0),
                                     np.zeros(0))
+        J = km.n_joints
+        self._Rl_lin = np.empty((J, 3, 3))
+        self._pos_lin = np.empty((J, 3))
+        self._Rw_lin = np.empty((J, 3, 3))
+        self._Rl_start = np.empty((J, 3, 3))
+        self._held = np.zeros((4, 2, 3))
+        self._ankle_z = np.zeros(4)
+        grow = float(self.need.max()) + CLEAR_WINDOW_M if self.need.size else 0.0
+        aabbs = remote.aabbs
+        self._lo, self._hi = aabbs[:, 0] - grow, aabbs[:, 1] + grow
+        need_max = float(self.need.max()) if self.need.size else 0.0
+        self._lo_cut, self._hi_cut = aabbs[:, 0] - need_max, aabbs[:, 1] + need_max
 
-    def _hinges(self, ws: Workspace, lo: np.ndarray, hi: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """Linearised hinges (point index, normal (3,), offset b) where bones cut furniture."""
-        eps = self.cfg.refine_eps
+    def _points(self, pos: np.ndarray, Rw: np.ndarray) -> np.ndarray:
+        """World positions (K, 3) of the bone sample points in the pose (pos, Rw)."""
+        J = self.joint
+        return pos[J] + np.einsum("kab,kb->ka", Rw[J], self.offset)
+
+    def _hinges(self, ws: Workspace, pts: np.ndarray, limbs: np.ndarray | None, window: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Linearised hinges at the bone points ``pts`` (K, 3): (point index, normal (3,),
+        offset b, excess want - sd at pts), for points within their clearance plus ``window``
+        of an object; ``limbs`` (bool (4,)) restricts them to those limbs. None if there are
+        none. want = min(need, the user's own clearance at the same point)."""
         J, off, need = self.joint, self.offset, self.need
-        pts = ws.pos[J] + np.einsum("kab,kb->ka", ws.Rw[J], off)
-        near = np.all((pts[:, None, :] >= lo[None]) & (pts[:, None, :] <= hi[None]), axis=2)
+        near = np.all((pts[:, None, :] >= self._lo[None]) & (pts[:, None, :] <= self._hi[None]),
+                      axis=2)
+        if limbs is not None:
+            near &= limbs[self.limb][:, None]
         if not near.any():
             return None
-        rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (idx, n, b)
+        rows: list[tuple[np.ndarray, ...]] = []
         for c in np.nonzero(near.any(axis=0))[0]:
             idx = np.nonzero(near[:, c])[0]
-            p = pts[idx]
-            sd = np.asarray(self.remote.objects[c].signed_distance(p), float)
-            if not np.any(need[idx] - sd > eps):
+            sd = np.asarray(self.remote.objects[c].signed_distance(pts[idx]), float)
+            close = need[idx] + window - sd > 0
+            if not close.any():
                 continue
+            idx, sd = idx[close], sd[close]
             pu = ws.pos_user[J[idx]] + np.einsum("kab,kb->ka", ws.Rw_user[J[idx]], off[idx])
             sd_u = np.asarray(self.local.objects[c].signed_distance(pu), float)
-            want = np.minimum(need[idx], sd_u)  # keep the user's own contacts
-            excess = want - sd
-            if not np.any(excess > eps):
+            excess = np.minimum(need[idx], sd_u) - sd  # keep the user's own contacts
+            keep = excess + window > 0
+            if not keep.any():
                 continue
-            keep = excess > -0.02  # hinges near activity (inactive ones cost nothing)
-            idx, p, sd, want = idx[keep], p[keep], sd[keep], want[keep]
+            idx, sd, excess = idx[keep], sd[keep], excess[keep]
+            p = pts[idx]
             n = surface_normals(self.remote.objects[c], p, sd)
-            rows.append((idx, n, want - sd + np.einsum("ka,ka->k", n, p)))
+            rows.append((idx, n, excess + np.einsum("ka,ka->k", n, p), excess))
         if not rows:
             return None
-        return (np.concatenate([r[0] for r in rows]), np.concatenate([r[1] for r in rows]),
-                np.concatenate([r[2] for r in rows]))
+        return tuple(np.concatenate([r[i] for r in rows]) for i in range(4))  # type: ignore
 
-    def push_out(self, ws: Workspace, root: np.ndarray, reg: float, tmp: float,
-                 x_prev: np.ndarray | None, flags: list[str] | None) -> bool:
-        """Re-solve each limb with clearance hinges where its bones cut remote furniture.
+    def _linearisation_pose(self, ws: Workspace, root: np.ndarray, base: np.ndarray,
+                            limbs: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Bone points (K, 3) of the pose ws.Rl with the two joints of each limb k of ``limbs``
+        at base[j] exp(x[k]) (x (4, 6))."""
+        jk = self.joints.limb_joints[limbs].reshape(-1)
+        self._Rl_lin[:] = ws.Rl
+        self._Rl_lin[jk] = base[jk] @ rotvecs_to_mats(x[limbs].reshape(-1, 3))
+        fk_into(self.km.parents, self.km.offsets, root, self._Rl_lin, self._pos_lin,
+                self._Rw_lin)
+        return self._points(self._pos_lin, self._Rw_lin)
 
-        Works on ws.Rl (ws.pos/Rw hold its FK). With ``x_prev`` (the limb stage pass) the limb
-        starts from ws.Rl_pre (the pose before the limb stage) with its Sec. 7.3 targets and
-        weights, warm-started from its solution, and the result is stored as the limb
-        solution. With ``x_prev`` None (after the blend, whose lag lets a bone sink back in)
-        the limb starts from the current pose, its end effector held where it is (weight
-        lambda_o_limb): the smallest push out, not stored. Objects whose bounds (grown by the
-        clearance) hold no limb point are skipped. Appends "clear_<limb>" to ``flags`` (if
-        given). True if a limb changed (ws.pos/Rw then hold the new FK).
+    def push_out(self, ws: Workspace, root: np.ndarray, omega: np.ndarray, reg: float,
+                 tmp: float, flags: list[str] | None, dt: float) -> bool:
+        """Clear the limb bones of the pose ws.Rl out of the remote furniture (continuation,
+        rate-limited: see the module docstring and ``_pass``). Runs on the final pose, after
+        the Sec. 8 blend: the correction is smooth by construction and is not blended again
+        (blending it would lag it and let a bone sink back in). Each limb's end effector is
+        held where the pose has it, with weight lambda_o_limb + lambda_clearance omega_e
+        (``omega`` (5,) the key joints' importance; a foot the user has on the floor counts
+        as in contact, PLANTED_Z_M): a hand or foot in contact is held as firmly as the bones
+        are pushed, so the elbow or knee swivels instead; a leg's ankle is
+        kept no lower than it was (not pushed into the floor). True if a limb changed
+        (ws.pos/Rw then hold the new FK); appends "clear_<limb>" to ``flags`` (if given).
         """
-        cfg, km = self.cfg, self.km
         if not self.remote.objects:
             return False
-        aabbs = self.remote.aabbs
-        grow = float(self.need.max()) if self.need.size else 0.0
-        lo, hi = aabbs[:, 0] - grow, aabbs[:, 1] + grow
-        changed = False
+        cfg = self.cfg
+        self._Rl_start[:] = ws.Rl
+        self._held[:] = ws.pos[self.joints.effectors][:, None, :]
+        self._ankle_z[:] = self._held[:, 0, 2]
+        sw = np.zeros((4, 2))
+        hold = omega[1:5].copy()
+        # a foot the user has on the floor is in contact too (ankle within PLANTED_Z_M of it)
+        z = ws.pos_user[self.joints.effectors[2:], 2] - self.local.floor_z
+        hold[2:] = np.maximum(hold[2:], np.clip((PLANTED_Z_M[1] - z)
+                                                / (PLANTED_Z_M[1] - PLANTED_Z_M[0]), 0.0, 1.0))
+        sw[:, 0] = np.sqrt(cfg.lambda_o_limb + cfg.lambda_clearance * hold)
+        cap = cfg.limb_clearance_rate * dt if ws.clear_started else math.inf
+        ws.clear_started = True
+        return self._pass(ws, root, self._Rl_start, np.zeros((4, 6)), self._held, sw, reg, tmp,
+                          flags, cap)
+
+    def _cutting(self, ws: Workspace) -> np.ndarray:
+        """Bool (4,): limbs whose bones in the pose ws.pos/Rw cut remote furniture by more than
+        refine_eps beyond the user's own clearance (signed distances only, no normals)."""
+        out = np.zeros(4, dtype=np.bool_)
+        J, off, need = self.joint, self.offset, self.need
+        pts = self._points(ws.pos, ws.Rw)
+        lo, hi = self._lo_cut, self._hi_cut
+        near = np.all((pts[:, None, :] >= lo[None]) & (pts[:, None, :] <= hi[None]), axis=2)
+        for c in np.nonzero(near.any(axis=0))[0]:
+            idx = np.nonzero(near[:, c] & ~out[self.limb])[0]
+            if idx.size == 0:
+                continue
+            sd = np.asarray(self.remote.objects[c].signed_distance(pts[idx]), float)
+            close = need[idx] - sd > self.cfg.refine_eps
+            if not close.any():
+                continue
+            idx, sd = idx[close], sd[close]
+            pu = ws.pos_user[J[idx]] + np.einsum("kab,kb->ka", ws.Rw_user[J[idx]], off[idx])
+            sd_u = np.asarray(self.local.objects[c].signed_distance(pu), float)
+            hit = np.minimum(need[idx], sd_u) - sd > self.cfg.refine_eps
+            out[np.unique(self.limb[idx[hit]])] = True
+        return out
+
+    def _solve_limb(self, ws: Workspace, root: np.ndarray, k: int, Rl_base: np.ndarray,
+                    hinges, tgt: np.ndarray, sw: np.ndarray, reg: float, sw_x: float,
+                    x_target: np.ndarray, xk: np.ndarray) -> None:
+        """One LM solve of limb k (rotations Rl_base[jk] exp(x)) with its point terms, the
+        clearance hinges of its points and the pull sw_x (x - x_target); xk in/out."""
+        idx, nrm, b, _ = hinges
+        mine = self.limb[idx] == k
+        sel = idx[mine]
+        jk = self.joints.limb_joints[k]
+        ws.Rl_b[:] = ws.Rl
+        ws.Rl_b[jk] = Rl_base[jk]
+        eff = self.joints.effectors[k]
+        self._pt_eff[:] = eff
+        w = math.sqrt(self.cfg.lambda_clearance)
+        jt, of, nr, bb = self.joint[sel], self.offset[sel], nrm[mine], b[mine]
+        if k >= 2:  # a leg: its ankle no lower than in the start pose (not pushed into the floor)
+            jt = np.append(jt, self.km.parents[eff])
+            of = np.vstack([of, self.km.offsets[eff]])
+            nr = np.vstack([nr, [0.0, 0.0, 1.0]])
+            bb = np.append(bb, self._ankle_z[k])
+        terms = ClearanceTerms(jt, of, nr, bb, np.full(jt.shape[0], w))
+        solve_stage_clear(self.km.chain, Unknowns(root, ws.Rl_b, jk, False),
+                          PointTerms(self._pt_eff, tgt, sw), self._no_reach, terms,
+                          Regularisation(reg, sw_x, x_target),
+                          LMSettings(self.cfg.max_iter_limb, self.cfg.solver_tol), xk, ws.out)
+
+    def _pass(self, ws: Workspace, root: np.ndarray, base: np.ndarray, x_L: np.ndarray,
+              targets: np.ndarray, sw: np.ndarray, reg: float, tmp: float,
+              flags: list[str] | None, cap: float) -> bool:
+        """One clearance pass: limb k's two joints at base[j] exp(x_L[k] + c[k]).
+
+        ws.x_clear (4, 6) is the correction c of the previous frame. A limb whose bones cut
+        the furniture at x_L, or that still carries a correction, is re-solved from
+        x_L + c_prev with its point terms ``targets`` (4, 2, 3) / ``sw`` (4, 2), the hinges
+        linearised at that pose (continuation) and the pull lambda_clearance_ref toward x_L
+        (the temporal term, if on, toward x_L + c_prev). The new correction moves toward the
+        solution's by at most ``cap`` (m) at any bone point (so no joint moves more than that
+        beyond the uncorrected pose's own motion). The pose goes to ws.Rl.
+        """
+        cfg = self.cfg
+        cutting = self._cutting(ws)
+        carry = np.any(ws.x_clear != 0.0, axis=1)
+        limbs = cutting | carry
+        if not limbs.any():
+            return False
+        x_start = x_L + ws.x_clear
+        p_start = self._linearisation_pose(ws, root, base, limbs, x_start)
+        pts = p_start
+        w_t, w_r = tmp ** 2, cfg.lambda_clearance_ref
+        sw_x = math.sqrt(w_t + w_r)
+        # the temporal and reference terms are one quadratic: the sum's weight, the weighted
+        # mean as target
+        x_target = (w_t * x_start + w_r * x_L) / max(w_t + w_r, 1e-300)
+        x_sol = x_start.copy()
+        Rl0 = ws.Rl.copy()
+        Rw_eff = ws.Rw[self.joints.effectors].copy()  # the hands' and feet's world frames
         for _ in range(cfg.limb_clearance_iters):
-            hinges = self._hinges(ws, lo, hi)
-            if hinges is None:
-                return changed
-            idx, nrm, b = hinges
-            w = math.sqrt(cfg.lambda_clearance)
-            for k in np.unique(self.limb[idx]):
-                sel = self.limb[idx] == k
-                jk = self.joints.limb_joints[k]
-                eff = self.joints.effectors[k]
-                ws.Rl_b[:] = ws.Rl
-                self._pt_eff[:] = eff
-                if x_prev is not None:
-                    ws.Rl_b[jk] = ws.Rl_pre[jk]
-                    xk, xp = ws.x_limb[k].copy(), x_prev[k].copy()
-                    tgt, sw, tw = ws.limb_targets[k], ws.limb_sw[k], tmp
-                else:
-                    xk, xp = np.zeros(6), np.zeros(6)
-                    tgt = np.stack([ws.pos[eff]] * 2)
-                    sw, tw = np.array([math.sqrt(cfg.lambda_o_limb), 0.0]), 0.0
-                hinges_k = ClearanceTerms(self.joint[idx[sel]], self.offset[idx[sel]], nrm[sel],
-                                          b[sel], np.full(int(sel.sum()), w))
-                solve_stage_clear(km.chain, Unknowns(root, ws.Rl_b, jk, False),
-                                  PointTerms(self._pt_eff, tgt, sw), self._no_reach, hinges_k,
-                                  Regularisation(reg, tw, xp),
-                                  LMSettings(cfg.max_iter_limb, cfg.solver_tol), xk, ws.out)
-                if x_prev is not None:
-                    ws.x_limb[k] = xk
-                if flags is not None and f"clear_{LIMB_NAMES[k]}" not in flags:
-                    flags.append(f"clear_{LIMB_NAMES[k]}")
-                changed = True
-        return changed
+            hinges = self._hinges(ws, pts, limbs, CLEAR_WINDOW_M)
+            if hinges is None:  # nothing near: the plain solution is clear
+                x_sol[limbs] = x_L[limbs]
+                break
+            for k in np.nonzero(limbs)[0]:
+                xk = x_sol[k].copy()
+                self._solve_limb(ws, root, k, base, hinges, targets[k], sw[k], reg, sw_x,
+                                 x_target[k].copy(), xk)
+                x_sol[k] = xk
+            pts = self._points(ws.pos, ws.Rw)
+        # rate limit: the bone points of x_L + c move at most cap from x_L + c_prev
+        c_new = x_sol - x_L
+        p_new = self._linearisation_pose(ws, root, base, limbs, x_sol)
+        step = np.linalg.norm(p_new - p_start, axis=1)
+        most = np.zeros(4)
+        np.maximum.at(most, self.limb, step)
+        scale = np.where(most > cap, cap / np.maximum(most, 1e-300), 1.0)
+        c = ws.x_clear + scale[:, None] * (c_new - ws.x_clear)
+        c[~limbs] = 0.0
+        c[np.linalg.norm(c, axis=1) < 1e-4] = 0.0  # rad: a spent correction stops the solves
+        ws.x_clear[:] = c
+        ws.Rl[:] = Rl0
+        jk = self.joints.limb_joints[limbs].reshape(-1)
+        ws.Rl[jk] = base[jk] @ rotvecs_to_mats((x_L + c)[limbs].reshape(-1, 3))
+        fk_into(self.km.parents, self.km.offsets, root, ws.Rl, ws.pos, ws.Rw)
+        # hands and feet keep their world orientation (a sole stays flat when the shin turns)
+        eff = self.joints.effectors[limbs]
+        par = self.km.parents[eff]
+        ws.Rl[eff] = np.transpose(ws.Rw[par], (0, 2, 1)) @ Rw_eff[limbs]
+        fk_into(self.km.parents, self.km.offsets, root, ws.Rl, ws.pos, ws.Rw)
+        if flags is not None:
+            flags.extend(f"clear_{LIMB_NAMES[k]}" for k in np.nonzero(cutting)[0])
+        return True

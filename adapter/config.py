@@ -129,10 +129,19 @@ class AdapterConfig:
     # 0.044 m (jerk +4 / 0 / +9 %), median latency < 0.5 ms; but on the generated office clip
     # one joint jumps 21 cm between two frames (tests/test_adapter.py office identity test), so
     # it is not on by default until that is understood.
-    limb_clearance: bool = False
+    limb_clearance: bool = True
     limb_clearance_margin: float = 0.01  # m
-    lambda_clearance: float = 100.0
+    lambda_clearance: float = 1e4
     limb_clearance_iters: int = 3
+    # Beyond the paper (issue #16): weight of |x - x_L|^2 in the clearance pass, x_L the plain
+    # limb-stage solution (rad^-2, next to E_f's 10 m^-2): makes the linearised clearance
+    # problem strictly convex, so its solution is unique and continuous in time
+    # (adapter/clearance.py, docs/DESIGN.md).
+    lambda_clearance_ref: float = 1e-2
+    # Beyond the paper (issue #16): the clearance correction changes by at most this speed
+    # (m/s) at any bone point, 5 mm a frame at 120 fps: a limb swung round a corner moves
+    # there over a few frames instead of jumping (no joint moves > the user's + 1 cm a frame).
+    limb_clearance_rate: float = 0.6
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
     # (bench.probe.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.
@@ -156,7 +165,7 @@ class AdapterConfig:
         if self.refine_mode not in REFINE_MODES:
             raise ConfigError(f"config: refine_mode must be one of {REFINE_MODES}, "
                               f"got {self.refine_mode!r}")
-        positive = ("beta", "delta_root", "delta_end_effector")
+        positive = ("beta", "delta_root", "delta_end_effector", "limb_clearance_rate")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -173,7 +182,7 @@ class AdapterConfig:
         nonneg = ("lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
-                  "lambda_clearance", "solver_tol")
+                  "lambda_clearance", "lambda_clearance_ref", "solver_tol")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

@@ -87,7 +87,8 @@ class Workspace:
     User pose: ``Rl_user``, ``pos_user``, ``Rw_user``; M_init's local rotations ``Rl_init``; the
     avatar pose being solved ``Rl``, ``pos``, ``Rw`` (its FK), scratch ``Rl_b`` and the pose before
     the limb stage ``Rl_pre``; solver info (3,). Warm starts (the previous frame's solutions):
-    ``x_root`` (3,), ``x_spine`` (3 per spine variable), ``x_limb`` (4, 6); the limb stage's
+    ``x_root`` (3,), ``x_spine`` (3 per spine variable), ``x_limb`` (4, 6), the limb clearance
+    correction ``x_clear`` (4, 6) (adapter.clearance); the limb stage's
     ``limb_targets`` (4, 2, 3), ``limb_sw`` (4, 2), ``limb_active`` (4,), ``limb_info`` (4, 3).
     ``out`` / ``out_limb`` name the solver's output buffers (Rl, pos, Rw, info / scratch info).
     """
@@ -114,6 +115,8 @@ class Workspace:
         self.x_root = np.zeros(3)
         self.x_spine = np.zeros(3 * n_spine_vars)
         self.x_limb = np.zeros((4, 6))
+        self.x_clear = np.zeros((4, 6))  # limb clearance correction (adapter.clearance)
+        self.clear_started = False  # a clearance pass ran since the last reset (rate limit on)
         self.out = PoseBuffers(self.Rl, self.pos, self.Rw, self.info)
         self.out_limb = PoseBuffers(self.Rl, self.pos, self.Rw, np.zeros(3))
 
@@ -122,6 +125,8 @@ class Workspace:
         self.x_root[:] = 0.0
         self.x_spine[:] = 0.0
         self.x_limb[:] = 0.0
+        self.x_clear[:] = 0.0
+        self.clear_started = False
 
 
 def temporal_sw(cfg: AdapterConfig, dt: float) -> float:
@@ -233,8 +238,6 @@ def limb_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
         active[k] = wo > 0 or wf > 0 or (tmp > 0 and bool(np.any(ws.x_limb[k] != 0)))
     linfo = ws.limb_info
     x_limb_prev = ws.x_limb.copy()
-    if cfg.limb_clearance:
-        ws.Rl_pre[:] = ws.Rl
     solve_limbs(km.chain, root1, LimbTerms(joints.limb_joints, joints.effectors, tgt, sw, active),
                 reg, tmp, ws.x_limb, x_limb_prev, LMSettings(cfg.max_iter_limb, cfg.solver_tol),
                 ws.Rl_b, ws.out_limb, linfo)

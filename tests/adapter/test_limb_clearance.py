@@ -1,0 +1,145 @@
+"""Limb clearance (beyond the paper, issue #16): continuous in time and still effective.
+
+The constructed case that made the first version jump: a thigh raised forward over a box whose
+remote top cuts 5 cm into it, the body swept slowly sideways (12 cm/s) so the thigh slides off
+the box's long edge. Over the top or round the side are two local minima of the clearance
+problem; the first version switched between them, moving the shin 12-39 cm in one frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from adapter.adapter import Adapter
+from adapter.config import AdapterConfig
+from adapter.motion.roles import roles_for
+from adapter.motion.rotations import rotvec_to_quat
+from adapter.motion.skeleton import Motion, fk
+from tests.adapter.rooms import make_pair
+
+RADII = (0.045, 0.04, 0.07, 0.05)  # upper arm, forearm, thigh, shin: the probe's capsules
+
+
+@pytest.fixture(scope="module")
+def skel(cmu_dir):
+    from adapter.motion.bvh import read_bvh
+
+    return read_bvh(cmu_dir / "07_01.bvh").drop_first().slice(0, 2).skeleton
+
+
+def limb_depth(m: Motion, roles, scene) -> np.ndarray:
+    """Per-frame max penetration (m) of the four limbs' capsules (40 points a bone) in objects."""
+    pos = m.positions()
+    t = np.linspace(0.0, 1.0, 40)
+    out = np.zeros(len(m))
+    for s in (0, 1):
+        for a, b, r in ((roles.shoulder[s], roles.elbow[s], RADII[0]),
+                        (roles.elbow[s], roles.hand[s], RADII[1]),
+                        (roles.hip[s], roles.knee[s], RADII[2]),
+                        (roles.knee[s], roles.foot[s], RADII[3])):
+            p = pos[:, a, None] + t[None, :, None] * (pos[:, b] - pos[:, a])[:, None]
+            for obj in scene.objects.values():
+                sd = obj.signed_distance(p.reshape(-1, 3)).reshape(len(m), -1)
+                out = np.maximum(out, np.maximum(r - sd, 0.0).max(axis=1))
+    return out
+
+
+def edge_sweep(skel, cut: float = 0.05, frames: int = 240):
+    """The thigh-over-a-box-edge sweep: (clip, pair). The box lies under the raised left thigh
+    (from 10 cm past the hip to 12 cm before the knee, its inner long edge on the thigh axis),
+    10 cm below the thigh capsule locally and ``cut`` m into it remotely; the body slides
+    sideways from the thigh axis 12 cm over the top to 12 cm past the edge."""
+    roles = roles_for(skel)
+    from adapter.kinematics import KinematicModel
+
+    km = KinematicModel(skel)
+    lat = km.rest_pos[roles.hip[0]] - km.rest_pos[roles.hip[1]]
+    lat /= np.linalg.norm(lat)
+    fwd = np.cross(lat, [0.0, 0.0, 1.0])
+    fwd /= np.linalg.norm(fwd)
+    q = np.zeros((skel.n_joints, 4))
+    q[:, 0] = 1.0
+    q[roles.hip[0]] = rotvec_to_quat(-0.5 * math.pi * lat)
+    q[roles.knee[0]] = rotvec_to_quat(0.5 * math.pi * lat)
+    for s, sign in ((0, 1.0), (1, -1.0)):
+        q[roles.shoulder[s]] = rotvec_to_quat(-sign * 1.2 * fwd)
+    pos, _ = fk(skel, np.zeros(3), q)
+    root = np.array([0.0, 0.0, 0.08 - pos[roles.foot[1], 2]])
+    pos, _ = fk(skel, root, q)
+    hip, knee = pos[roles.hip[0]], pos[roles.knee[0]]
+    thigh_z = 0.5 * (hip[2] + knee[2])
+    x0, x1 = float(hip @ fwd) + 0.10, float(knee @ fwd) - 0.12
+    y_in = float(0.5 * (hip + knee) @ lat)
+    top = thigh_z - RADII[2] - 0.10
+    c = 0.5 * (x0 + x1) * fwd + (y_in + 0.25) * lat
+    box = (np.array([c[0], c[1], top / 2]), np.array([0.5 * (x1 - x0), 0.25, top / 2]),
+           math.atan2(fwd[1], fwd[0]))
+    new_top = thigh_z - RADII[2] + cut
+    pair = make_pair({"box": box}, obj_tf={"box": (0.0, (0.0, 0.0), new_top / top)},
+                     floor_follows=False)
+    s = np.linspace(0.12, -0.12, frames)
+    clip = Motion(skel, 120.0, root[None] + s[:, None] * lat[None], np.tile(q, (frames, 1, 1)),
+                  source="edge-sweep")
+    return clip, pair
+
+
+def excess_step(avatar: Motion, user: Motion) -> np.ndarray:
+    """(F-1, J) how much farther (m) each avatar joint moves between frames than the user's."""
+    pa, pu = avatar.positions(), user.positions()
+    return (np.linalg.norm(np.diff(pa, axis=0), axis=2)
+            - np.linalg.norm(np.diff(pu, axis=0), axis=2))
+
+
+@pytest.mark.parametrize("cut", [0.03, 0.05, 0.08])
+def test_clearance_is_continuous_over_a_box_edge(skel, cut) -> None:
+    clip, pair = edge_sweep(skel, cut)
+    roles = roles_for(skel)
+    cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)})  # the avatar pose = the user's
+    assert cfg.limb_clearance  # on by default
+    avatar = Adapter(pair, skel, roles, cfg).run(clip)
+    # no joint moves more than the user's same joint + 1 cm between two frames (120 fps)
+    assert excess_step(avatar, clip).max() <= 0.01
+    # and the thigh is kept out of the box (user: clear by 10 cm) once the correction has
+    # ramped in (a cut deeper than the thigh's radius is not cleared in the first frame)
+    assert limb_depth(clip, roles, pair.local).max() == 0.0
+    assert limb_depth(avatar, roles, pair.remote)[30:].max() < 0.005
+
+
+def test_clearance_removes_the_penetration_the_paper_leaves(skel) -> None:
+    clip, pair = edge_sweep(skel, 0.05)
+    roles = roles_for(skel)
+    cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)})
+    off = Adapter(pair, skel, roles, cfg.replace(limb_clearance=False)).run(clip)
+    on, diags = Adapter(pair, skel, roles, cfg).run(clip, return_diagnostics=True)
+    d_off, d_on = limb_depth(off, roles, pair.remote), limb_depth(on, roles, pair.remote)
+    over = d_off > 0.01  # frames where the paper's stages leave the thigh in the box
+    assert over.sum() > 100 and d_off.max() > 0.045
+    assert d_on[over].max() < 0.005
+    assert all("clear_lfoot" in d.flags for d, o in zip(diags, over, strict=True) if o)
+
+
+def test_clearance_rate_limits_a_sudden_cut(skel) -> None:
+    """A box that appears under the thigh mid-stream (remote cut 8 cm from frame 60 on): the
+    correction grows at limb_clearance_rate (0.6 m/s = 5 mm a frame), then clears."""
+    clip, pair = edge_sweep(skel, 0.08, frames=200)
+    still = Motion(skel, 120.0, np.tile(clip.root_pos[0], (200, 1)), clip.rotations,
+                   source="still")
+    roles = roles_for(skel)
+    cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)})
+    ad = Adapter(pair, skel, roles, cfg)
+    far = Motion(skel, 120.0, still.root_pos + [0.0, 0.0, 0.3], still.rotations, source="far")
+    frames = [far.frame(i) for i in range(60)] + [still.frame(i) for i in range(60, 200)]
+    out = [ad.step(f, dt=1 / 120) for f in frames]
+    av = Motion(skel, 120.0, np.array([o.root_pos for o in out]),
+                np.array([o.rotations for o in out]), source="avatar")
+    user = Motion(skel, 120.0, np.array([f.root_pos for f in frames]),
+                  np.array([f.rotations for f in frames]), source="user")
+    step = excess_step(av, user)
+    assert step[60:].max() <= 0.01  # after the cut appears (the user drops 30 cm at 60)
+    d = limb_depth(av, roles, pair.remote)
+    assert d[61] > 0.03 and d[-1] < 0.005  # ramped in, not snapped
+    with pytest.raises(Exception, match="limb_clearance_rate"):
+        AdapterConfig(limb_clearance_rate=0.0)
