@@ -644,12 +644,13 @@ def test_limb_clearance_pushes_a_thigh_out_of_a_box_edge(skel) -> None:
     assert user.max() == 0.0 and off.min() > 0.045  # the paper's stages leave the 5 cm cut
     assert on.max() < 0.01
     assert all("clear_lfoot" in d.flags for d in diags)
-    # the rest of the body is untouched and the foot moves < 10 cm (E_f keeps it near)
+    # the rest of the body is untouched and the foot moves < 15 cm (it is in the air: held by
+    # lambda_o_limb = 10 against the clearance's 1e4, it follows the lifted knee part way)
     pa, pp = _positions(avatar)[-1], _positions(plain)[-1]
     others = [j for j in range(skel.n_joints) if j not in (roles.knee[0], roles.foot[0])
               and not Adapter(pair, skel, roles).km.ancestor[roles.knee[0], j]]
     assert np.abs(pa[others] - pp[others]).max() < 1e-9
-    assert np.linalg.norm(pa[roles.foot[0]] - pp[roles.foot[0]]) < 0.10
+    assert np.linalg.norm(pa[roles.foot[0]] - pp[roles.foot[0]]) < 0.15
 
 
 def test_limb_clearance_identity_rooms_stay_exact(walk: Motion, skel) -> None:

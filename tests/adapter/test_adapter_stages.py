@@ -63,7 +63,8 @@ def test_project_defaults_are_the_documented_ones() -> None:
     assert (c.contact_clearance, c.keep_user_pose, c.keep_effector_orientation,
             c.lambda_keep_spine) == (True, True, True, 0.1)
     assert (c.limb_clearance, c.limb_clearance_margin, c.lambda_clearance,
-            c.limb_clearance_iters) == (False, 0.01, 100.0, 3)
+            c.limb_clearance_iters) == (True, 0.01, 1e4, 3)
+    assert (c.lambda_clearance_ref, c.limb_clearance_rate) == (1e-2, 0.6)
     assert c.limb_radii == (0.045, 0.04, 0.07, 0.05) and c.delta_overrides == {}
     assert (c.teleport_distance, c.teleport_accept, c.falloff) == (1.0, 3, "cosine")
 
