@@ -180,7 +180,9 @@ def test_refined_tip_ends_on_the_surface_not_above(walk: Motion, mode: str) -> N
     leaves it inside by at most refine_soft / 4, never above. The user's toe is clear (negative
     user depth): excess mode must not add that clearance to the lift."""
     still, roles, pair, top = _platform(walk, 0.4)
-    base = AdapterConfig(contact_clearance=False, refine_soft=0.002, refine_mode=mode)
+    # Sec. 8 alone: the limb clearance (beyond the paper) would lift the shin off the top too
+    base = AdapterConfig(contact_clearance=False, refine_soft=0.002, refine_mode=mode,
+                         limb_clearance=False)
     w = base.refine_soft
     rf = roles.foot[1]
     plain = Adapter(pair, still.skeleton, roles, base.replace(refine=False)).run(still)
