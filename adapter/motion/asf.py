@@ -133,6 +133,10 @@ def _parse_limits(text: str, path: str, line: int) -> list[tuple[float, float]]:
     return out
 
 
+MSG_BONE_ROOT = ("{path}:{line}: a bone named 'root' in :bonedata (the ASF root is implicit; "
+                 "rename the bone)")
+
+
 def read_asf(path: str | Path) -> AsfSkeleton:
     """Parse an ASF file; ASFError "FILE:LINE: what" on anything malformed."""
     path = str(path)
@@ -293,6 +297,8 @@ def _finish_bone(cur: dict, path: str, angle_unit: str) -> AsfBone:
 def _assemble(path: str, name: str, units: dict, root: dict,
               bones: dict[str, tuple[AsfBone, int]], children: list) -> AsfSkeleton:
     parents: dict[str, str] = {}
+    if "root" in bones:  # "root root" in :hierarchy would make the root its own child
+        raise ASFError(MSG_BONE_ROOT.format(path=path, line=bones["root"][1]))
     for parent, kids, ln in children:
         if parent != "root" and parent not in bones:
             raise ASFError(f"{path}:{ln}: hierarchy names bone {parent!r} that has no bonedata")
@@ -307,8 +313,12 @@ def _assemble(path: str, name: str, units: dict, root: dict,
         kids_of.setdefault(parent, []).extend(kids)
     order: list[str] = []
     stack = list(reversed(kids_of.get("root", [])))
+    seen: set[str] = set()
     while stack:  # depth-first from the root, in file order: parents before children
         b = stack.pop()
+        if b in seen:  # every bone has one parent (checked above): a cycle cannot revisit
+            continue
+        seen.add(b)
         order.append(b)
         stack += reversed(kids_of.get(b, []))
     orphans = [b for b in bones if b not in set(order)]

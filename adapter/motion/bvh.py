@@ -282,7 +282,7 @@ def _fps(frame_time: float) -> float:
 
 def _open(path: str) -> IO[str]:
     try:
-        return open(path, encoding="utf-8", errors="replace")
+        return open(path, encoding="utf-8", errors="surrogateescape")  # bvh_parse: one line
     except IsADirectoryError:
         raise BVHError(f"{path}: is a folder, not a BVH file") from None
     except FileNotFoundError:

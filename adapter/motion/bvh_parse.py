@@ -27,6 +27,17 @@ _FRAME_TIME_RE = re.compile(r"^Frame\s*Time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 _AXES = "XYZ"
 #: Frame Time accepted (s): 10 kHz to 1 Hz.
 FRAME_TIME_RANGE = (1e-4, 1.0)
+#: a rotation channel beyond this (deg) is garbage, not an unwrapped turn (a spin of a turn a
+#: second for 7 hours stays below it); such a value is treated like NaN: held and flagged
+#: in a later frame (``allow_nan``), refused in frame 0 or without ``allow_nan``
+ROTATION_MAX_DEG = 1e7
+_NOT_UTF8 = re.compile("[\udc80-\udcff]")  # bytes that are not UTF-8, as surrogateescape reads
+MSG_NOT_UTF8 = "not UTF-8 text (byte 0x{byte:02x}); expected a BVH motion file"
+#: a bone OFFSET beyond this many file units is garbage (10 km in millimetres)
+OFFSET_MAX_UNITS = 1e7
+MSG_HUGE_OFFSET = "{what} is {value}: beyond {limit:g} file units (garbage, not a bone)"
+MSG_HUGE_ROTATION = ("frame {frame}: rotation {value} deg for channel {channel!r} is beyond "
+                     "{limit:g} deg (garbage, not a joint angle)")
 
 
 @dataclass
@@ -59,6 +70,8 @@ class Lines:
         self.lineno += 1
         if self.lineno == 1:
             s = s.lstrip("\ufeff")
+        if not s.isascii() and (bad := _NOT_UTF8.search(s)):  # read with surrogateescape
+            raise self.err(MSG_NOT_UTF8.format(byte=ord(bad.group()) - 0xDC00))
         return s.rstrip("\r\n")
 
     def token(self, what: str) -> str:
@@ -78,6 +91,8 @@ class Lines:
             raise self.err(f"non-numeric {what} {tok!r}") from None
         if not math.isfinite(v):
             raise self.err(f"{what} is {tok}")
+        if abs(v) > OFFSET_MAX_UNITS:
+            raise self.err(MSG_HUGE_OFFSET.format(what=what, value=tok, limit=OFFSET_MAX_UNITS))
         return v
 
     def name_rest(self) -> list[str]:
@@ -190,6 +205,8 @@ class MotionLines:
 
     def __init__(self, lines: Lines, n_channels: int, channel_names: list[str]) -> None:
         self.lines, self.n_channels, self.channel_names = lines, n_channels, channel_names
+        self.rot_idx = np.array([k for k, c in enumerate(channel_names)
+                                 if c.lower().endswith("rotation")], dtype=int)
         self.allow_nan = False
         self.nan_frames: list[int] = []
         self.n_frames, self.frames_line = self._header_value(_FRAMES_RE, "Frames:", int)
@@ -243,12 +260,24 @@ class MotionLines:
             bad = next(k for k, t in enumerate(toks) if not _is_float(t))
             raise lines.err(f"frame {frame}: non-numeric value {toks[bad]!r} for channel "
                             f"{self.channel_names[bad]!r}") from None
-        if not np.isfinite(v).all() and self.allow_nan:
+        finite = bool(np.isfinite(v).all())
+        huge = finite and self.rot_idx.size > 0 and (
+            float(np.abs(v[self.rot_idx]).max()) > ROTATION_MAX_DEG)
+        if (not finite or huge) and self.allow_nan:
             self.nan_frames.append(frame)  # kept: a stream consumer holds/flags such frames
-        elif not np.isfinite(v).all():
+            if huge:
+                r = self.rot_idx
+                v[r[np.abs(v[r]) > ROTATION_MAX_DEG]] = np.nan
+        elif not finite:
             bad = int(np.nonzero(~np.isfinite(v))[0][0])
             raise lines.err(f"frame {frame}: non-finite value {toks[bad]} for channel "
                             f"{self.channel_names[bad]!r}")
+        elif huge:
+            r = self.rot_idx
+            bad = int(r[np.argmax(np.abs(v[r]))])
+            raise lines.err(MSG_HUGE_ROTATION.format(frame=frame, value=toks[bad],
+                                                     channel=self.channel_names[bad],
+                                                     limit=ROTATION_MAX_DEG))
         self.n_read += 1
         return v
 

@@ -10,8 +10,10 @@ skeleton (adapter.motion.units) and the roles from names and topology (adapter.m
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,6 +42,18 @@ class ClipInfo:
     bvh: object = field(default=None, repr=False, compare=False)  # BVHInfo of a BVH clip
 
 
+#: metres per file unit a ``--unit`` number may be: 0.01 mm to 100 m
+UNIT_RANGE_M = (1e-5, 100.0)
+#: standing heights (m) ``--height`` may scale a skeleton to
+HEIGHT_RANGE_M = (0.3, 3.0)
+MSG_UNIT_RANGE = ("--unit {value:g}: {value:g} m per file unit is no length unit (want "
+                  "{lo:g} to {hi:g} m per unit, or auto, m, cm, mm, inch, cmu)")
+MSG_HEIGHT = "{flag} {value}: want a standing height in metres ({lo:g}-{hi:g})"
+MSG_ROLES_EMPTY = ("--roles {path}: no roles in it (want lines like lhand = \"LeftHand\"; "
+                   "without --roles they are found from names and topology)")
+MSG_ROLES_FIT = "{path}: --roles {roles}: {error}"
+
+
 @dataclass(frozen=True)
 class ReadOptions:
     """How to read a clip: None = detect. ``unit`` metres per file unit, ``up`` "y" | "z",
@@ -49,6 +63,7 @@ class ReadOptions:
     up: str | None = None
     height: float | None = None
     roles: tuple[tuple[str, str | tuple[str, ...]], ...] = ()
+    roles_file: str = field(default="", compare=False)  # where ``roles`` came from (messages)
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> ReadOptions:
@@ -58,16 +73,52 @@ class ReadOptions:
             up = parse_up(getattr(args, "up", "auto"))
         except ValueError as e:
             raise BenchError(f"--{'unit' if 'unit' in str(e) else 'up'}: {e}") from None
+        lo, hi = UNIT_RANGE_M
+        if unit is not None and not lo <= unit <= hi:
+            raise BenchError(MSG_UNIT_RANGE.format(value=unit, lo=lo, hi=hi))
+        flag = "--body-height" if hasattr(args, "body_height") else "--height"  # render: pixels
         height = getattr(args, "body_height", getattr(args, "height", None))
-        if height is not None and not (np.isfinite(height) and 0.3 <= height <= 3.0):
-            raise BenchError(f"--height {height}: want a standing height in metres (0.3-3)")
+        lo, hi = HEIGHT_RANGE_M
+        if height is not None and not (np.isfinite(height) and lo <= height <= hi):
+            raise BenchError(MSG_HEIGHT.format(flag=flag, value=height, lo=lo, hi=hi))
         roles: tuple = ()
-        if getattr(args, "roles", None):
+        roles_file = getattr(args, "roles", None) or ""
+        if roles_file:
             try:
-                roles = tuple(load_roles_toml(args.roles).items())
+                roles = tuple(load_roles_toml(roles_file).items())
             except RolesError as e:
                 raise BenchError(f"--roles {e}") from None
-        return cls(unit, up, height, roles)
+            if not roles:
+                raise BenchError(MSG_ROLES_EMPTY.format(path=roles_file))
+        return cls(unit, up, height, roles, roles_file)
+
+    def key(self) -> tuple[tuple[str, Any], ...]:
+        """The options that differ from detection, as sorted (name, JSON value) pairs: part of
+        a sweep cell's id and a corpus clip's resume key (another unit is another result);
+        empty with the defaults, so ids of runs without reading flags do not change."""
+        out: list[tuple[str, Any]] = []
+        for name in ("height", "roles", "unit", "up"):
+            v = getattr(self, name)
+            if v is None or v == ():
+                continue
+            out.append((name, v))  # tuples (hashable: cells are); JSON writes them as lists
+        return tuple(out)
+
+    @classmethod
+    def from_key(cls, key: tuple | list) -> ReadOptions:
+        """The options of a :meth:`key` (also after a JSON round trip)."""
+        d = dict((str(k), v) for k, v in key)
+        roles = tuple((str(r), tuple(n) if isinstance(n, list | tuple) else str(n))
+                      for r, n in d.get("roles", ()))
+        unit = d.get("unit")
+        height = d.get("height")
+        return cls(None if unit is None else float(unit), d.get("up"),
+                   None if height is None else float(height), roles)
+
+
+def read_columns(key: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+    """A :meth:`ReadOptions.key` as table columns ``read_<name>`` (roles as JSON text)."""
+    return {f"read_{k}": v if isinstance(v, int | float | str) else json.dumps(v) for k, v in key}
 
 
 def add_read_arguments(p: argparse.ArgumentParser, height_flag: str = "--height") -> None:
@@ -117,7 +168,21 @@ def load_clip(path: str | Path, asf: str | Path | None = None, fps: float = 120.
 
     A BVH whose frame 0 looks like a rest pose (CMU T-pose) has it dropped unless ``keep_rest``;
     ``ClipInfo.first_frame`` keeps the file's frame numbering. ``allow_nan`` keeps BVH frames
-    with NaN/inf values (the stream consumer holds them) instead of raising."""
+    with NaN/inf values (the stream consumer holds them) instead of raising. ``--roles`` naming
+    joints the clip does not have is refused here (one line naming the clip and the roles
+    file), not in the first command that needs the roles."""
+    motion, info = _load_clip(path, asf, fps, keep_rest, allow_nan, options)
+    if options.roles:
+        try:
+            roles_for(motion.skeleton)
+        except RolesError as e:
+            raise BenchError(MSG_ROLES_FIT.format(path=path, roles=options.roles_file or "given",
+                                                  error=e)) from None
+    return motion, info
+
+
+def _load_clip(path: str | Path, asf: str | Path | None, fps: float, keep_rest: bool,
+               allow_nan: bool, options: ReadOptions) -> tuple[Motion, ClipInfo]:
     p = Path(path)
     suffix = p.suffix.lower()
     if p.is_dir():

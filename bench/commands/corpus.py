@@ -11,6 +11,7 @@ import argparse
 import time
 
 from bench import flags
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.io import check_input_dir
 from bench.methods import DEFAULT_METHODS, add_method_arguments, methods_from_args
 from bench.studies.compare import format_method_summary, method_summary
@@ -29,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="fitted scene under the clip's contacts: auto = for clips with a seat or "
                    "raised-foot contact (default), always, never")
     flags.add_workers(p)
+    add_read_arguments(p)  # every clip of --data read the same way; part of the resume key
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, help="output folder (a rerun resumes; a non-empty "
                    "folder that is not an earlier corpus is refused; locked while running)")
@@ -39,9 +41,11 @@ def run(args: argparse.Namespace) -> int:
 
     check_input_dir(args.data, "folder of clips")
     methods = methods_from_args(args)
+    read = ReadOptions.from_args(args)
     t0 = time.perf_counter()
     rows = run_corpus(args.data, args.pair, args.out, methods=methods, fit=args.fit,
-                      workers=args.workers, progress=not args.no_progress, force=args.force)
+                      workers=args.workers, progress=not args.no_progress, force=args.force,
+                      read=read)
     dt = time.perf_counter() - t0
     clips = {r["clip"] for r in rows}
     bad = sorted({r["clip"] for r in rows if r["status"] != STATUS_OK})

@@ -31,6 +31,8 @@ from adapter.kinematics import fk_into, quats_to_mats
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import fk
 from bench import flags
+from bench.clips.load import ReadOptions, add_read_arguments
+from bench.errors import BenchError
 from bench.evaluation.evaluate import evaluate
 from bench.io import data_dir, output_file, write_output
 from bench.perf.adapter_latency import format_perf, run_perf
@@ -41,6 +43,9 @@ from bench.perf.sweep_throughput import DEFAULT_GRID, sweep_throughput
 from bench.pipeline import adapt_clip, default_clip, load_clip, load_pair_arg, place_clip
 from bench.probe.probe import Probe
 
+STREAM_FRAMES_MAX = 100_000_000  # ~1 day of a 120 Hz stream
+OBJECTS_MAX = 100_000
+MSG_OBJECTS = "--objects {n}: want 0 (skip) or more than the office clip's 2 objects"
 HELP = "benchmark the adapter (latency per frame, per stage), FK, mappings, probe and metrics"
 
 
@@ -50,26 +55,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pair", default="office", help="scene pair (default: office)")
     p.add_argument("--json", help="also write the figures to this JSON file (a file "
                    "avatar-bench did not write is not replaced without --force)")
-    p.add_argument("--stream-frames", type=int, default=200_000,
+    p.add_argument("--stream-frames", type=flags.integer(0, STREAM_FRAMES_MAX), default=200_000,
                    help="frames streamed through one adapter for stream_rss_growth_mb "
                         "(default: 200000; 0 skips it)")
-    p.add_argument("--objects", type=int, default=500,
+    p.add_argument("--objects", type=flags.integer(0, OBJECTS_MAX), default=500,
                    help="objects for objects_<N>_ratio: the office clip with its 2 objects and "
-                        "with 2 + far clutter boxes (default: 500; 0 skips it)")
+                        "with 2 + far clutter boxes (default: 500; 0 skips it, else > 2)")
     p.add_argument("--sweep-workers", type=flags.integer(0, 256), default=2, metavar="N",
                    help="processes for sweep_cells_per_min: the 16-cell sweep --pair office "
                         "--size=-0.3:0.3:0.2 --yaw=-90:90:60 --object chair_1 --method tps "
                         "(default: 2; 0 skips it)")
+    add_read_arguments(p)  # how the --walk file is read
     flags.add_force(p, "the --json file")
 
 
-def _walk_clip(arg: str | None):
+def _walk_clip(arg: str | None, options: ReadOptions | None = None):
 
     if arg:
-        return load_clip(arg)
+        return load_clip(arg, options=options)
 
     f = data_dir() / "07_01.bvh"
-    return load_clip(f) if f.exists() else None
+    return load_clip(f, options=options) if f.exists() else None
 
 
 def machine() -> str:
@@ -139,6 +145,10 @@ def bench_metrics(clip, pair) -> dict[str, float]:
 def run(args: argparse.Namespace) -> int:
     if args.json:
         output_file(args.json, "perf", args.force)  # refuse before the minutes of timing
+    if args.objects in (1, 2):
+        raise BenchError(MSG_OBJECTS.format(n=args.objects))
+    read = ReadOptions.from_args(args)
+    walk = _walk_clip(args.walk, read)  # a bad --walk fails now, not after minutes of timing
 
     out: dict[str, Any] = {"machine": machine()}
     print(f"machine: {out['machine']}")
@@ -164,7 +174,6 @@ def run(args: argparse.Namespace) -> int:
     out["adapter_over_lower_bound"] = inter["adapter_ms_median"] / inter["lower_bound_ms_median"]
     print(f"  adapter / lower bound (medians): {out['adapter_over_lower_bound']:.2f}")
 
-    walk = _walk_clip(args.walk)
     if walk is not None:
         walk = place_clip(walk, pair)
         print(f"\n== adapter, CMU walk {walk.name} in {pair.name} ==")

@@ -19,9 +19,11 @@ from pathlib import Path
 
 from adapter.config import AdapterConfig
 from bench import flags
+from bench.clips.load import ReadOptions, add_read_arguments
 from bench.io import OutputDir, check_input, record_files
 from bench.locks import folder_lock
 from bench.methods import method_help, parse_method_list
+from bench.pipeline import load_clip
 from bench.studies.sweep import (
     DEFAULT_MAX_CELLS,
     MSG_TOO_MANY_CELLS,
@@ -74,6 +76,7 @@ def add_sweep_axes(parser: argparse.ArgumentParser, required: bool = True) -> No
                         help="AdapterConfig TOML for every cell (adapt --config's format, e.g. "
                         "tune's best.toml); --param values override its keys")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_read_arguments(parser)  # how --motion files are read: part of the grid and cell ids
     parser.add_argument("--max-cells", type=flags.integer(1, 10_000_000),
                         default=DEFAULT_MAX_CELLS,
                         help=f"refuse a grid of more cells (default: {DEFAULT_MAX_CELLS:,})")
@@ -127,10 +130,15 @@ def spec_from_args(args: argparse.Namespace, params=None) -> SweepSpec:
         given = {k for k, _ in params}
         params = tuple((k, (v,)) for k, v in config_params(args.config) if k not in given
                        ) + tuple(params)
+    options = ReadOptions.from_args(args)
+    read = options.key()  # another unit is another grid
+    for c in clips:  # a clip that does not load is one line now, not an error in every cell
+        if c != "default":
+            load_clip(c, options=options)
     spec = SweepSpec(pair=pair, clips=clips, sizes=sizes, yaws=parse_range(args.yaw, limit),
                      object=args.object, methods=methods, params=params, cp_counts=cp_counts,
                      seat_raise_m=float(getattr(args, "seat_raise", 0.0)),
-                     clip_hashes=tuple(clip_digest(c) for c in clips))
+                     clip_hashes=tuple(clip_digest(c) for c in clips), read=read)
     if spec.n_cells() > limit:
         raise SweepError(MSG_TOO_MANY_CELLS.format(n=f"{spec.n_cells():,}", limit=limit))
     return spec

@@ -131,7 +131,8 @@ def _validation_cells(args: argparse.Namespace, train: SweepSpec) -> tuple[list[
                      sizes=parse_range(args.validate_size) if args.validate_size else train.sizes,
                      yaws=parse_range(args.validate_yaw) if args.validate_yaw else train.yaws,
                      object=train.object, methods=train.methods, params=train.params,
-                     cp_counts=train.cp_counts, seat_raise_m=train.seat_raise_m)
+                     cp_counts=train.cp_counts, seat_raise_m=train.seat_raise_m,
+                     read=train.read)
     seen = {c.cell_id for c in train.cells()}
     cells = spec.cells()
     kept = [c for c in cells if c.cell_id not in seen]

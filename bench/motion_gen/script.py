@@ -44,6 +44,56 @@ def _finite_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
+#: farthest a scripted point may be from the origin (m): no room is larger
+SCRIPT_REACH_M = 1000.0
+#: longest hold or idle of one action (s)
+SCRIPT_HOLD_MAX_S = 600.0
+_XY = "[x, y] in metres (finite, within 1 km)"
+#: parameters of each action type: name -> (check, what is expected)
+_PARAMS: dict[str, dict[str, tuple[Any, str]]] = {}
+
+
+def _xy(v: Any) -> bool:
+    return (isinstance(v, list) and len(v) == 2 and all(_finite_number(x) for x in v)
+            and all(abs(x) <= SCRIPT_REACH_M for x in v))
+
+
+def _hold(v: Any) -> bool:
+    return _finite_number(v) and 0 <= v <= SCRIPT_HOLD_MAX_S
+
+
+_ANGLE = (_finite_number, "a finite number of degrees")
+_OBJECT = (lambda v: isinstance(v, str) and bool(v), "an object name")
+_HOLD = (_hold, f"seconds in [0, {SCRIPT_HOLD_MAX_S:g}]")
+_SIDE = (lambda v: v in ("left", "right"), "'left' or 'right'")
+_WALK = {"to": (_xy, _XY), "heading_deg": _ANGLE,
+         "waypoints": (lambda v: isinstance(v, list) and all(_xy(w) for w in v),
+                       f"a list of {_XY}")}
+_PARAMS.update(walk=_WALK, run=_WALK, turn={"heading_deg": _ANGLE, "by_deg": _ANGLE},
+               sit={"object": _OBJECT, "hold": _HOLD}, stand={},
+               touch={"object": _OBJECT, "hold": _HOLD, "hand": _SIDE},
+               lean={"object": _OBJECT, "hold": _HOLD},
+               foot_on_seat={"object": _OBJECT, "hold": _HOLD, "foot": _SIDE},
+               idle={"duration": _HOLD})
+MSG_ACTION_KEYS = "{where}: action {k} ({type}): unknown key(s) {keys} (known: {known})"
+MSG_ACTION_VALUE = "{where}: action {k} ({type}): {name} must be {what}, got {value!r}"
+
+
+def _check_params(where: str, k: int, kind: str, params: dict[str, Any]) -> None:
+    """One line naming the action and the key for an unknown key or a value of the wrong kind
+    (a string or a 1e30 m target would otherwise fail deep inside the generator)."""
+    spec = _PARAMS[kind]
+    extra = sorted(set(params) - set(spec))
+    if extra:
+        raise BenchError(MSG_ACTION_KEYS.format(where=where, k=k, type=kind, keys=", ".join(extra),
+                                                known=", ".join(spec) or "none"))
+    for name, v in params.items():
+        ok, what = spec[name]
+        if not ok(v):
+            raise BenchError(MSG_ACTION_VALUE.format(where=where, k=k, type=kind, name=name,
+                                                     what=what, value=v))
+
+
 def parse_script(data: dict[str, Any] | list[dict[str, Any]], where: str = "script") -> Script:
     """Script from TOML-like data: ``{"start": {"pos": [x, y], "heading_deg": h},
     "action": [{"type": "walk", "to": [x, y]}, ...]}`` or just the list of action tables."""
@@ -70,7 +120,9 @@ def parse_script(data: dict[str, Any] | list[dict[str, Any]], where: str = "scri
             got = t.get("type") if isinstance(t, dict) else t
             raise BenchError(f"{where}: action {k}: type {got!r} is not one of "
                              f"{', '.join(ACTIONS)}")
-        acts.append(Action(t["type"], {a: b for a, b in t.items() if a != "type"}))
+        params = {a: b for a, b in t.items() if a != "type"}
+        _check_params(where, k, t["type"], params)
+        acts.append(Action(t["type"], params))
     if not acts:
         raise BenchError(f"{where}: no [[action]] tables")
     return Script(tuple(acts), None if pos is None else (float(pos[0]), float(pos[1])),

@@ -18,7 +18,8 @@ A fit that raises falls back to the given pair (the row's ``notes`` say so). A c
 fails gives rows with ``status = "error"`` and the one-line error, and the run goes on.
 
 Resumable: each finished clip is stored as ``OUT/clips/<clip>.json`` (temp file + ``os.replace``)
-with a key of its settings and file hash; a rerun with the same settings skips it. The tables
+with a key of its settings, reading options, content hash and the project version (as a sweep
+cell id); a rerun with the same settings skips it. The tables
 ``OUT/corpus.csv``, ``OUT/corpus.json`` and ``OUT/corpus.md`` are rebuilt from those files, rows
 sorted by clip name then method order.
 """
@@ -46,6 +47,7 @@ from typing import Any
 from tqdm import tqdm
 
 from adapter.motion.roles import roles_for
+from bench.clips.load import ReadOptions
 from bench.errors import BenchError
 from bench.evaluation.tables import KEY_METRICS
 from bench.io import OutputDir, remove_stale_temps, write_json
@@ -54,6 +56,8 @@ from bench.methods import DEFAULT_METHODS, parse_method_list
 from bench.pipeline import LoadedClip, adapt_clip, load_clip, load_pair_arg, place_clip
 from bench.spaces.fit_scene import fit_scene, write_pair
 from bench.studies.compare import format_method_summary, method_summary
+from bench.studies.sweep import versions
+from bench.studies.sweep_folder import clip_digest
 from mjcf_scenes.loader import load_pair, pair_dir
 
 FIT_MODES = ("auto", "always", "never")
@@ -87,15 +91,21 @@ class ClipJob:
     methods: tuple[str, ...] = DEFAULT_METHODS
     fit: str = "auto"
     out: str = ""  # corpus output folder (fitted pairs go to OUT/pairs/<clip>/)
+    read: tuple[tuple[str, Any], ...] = ()  # --unit/--up/--height/--roles: ReadOptions.key()
 
     @property
     def name(self) -> str:
         return Path(self.path).stem
 
     def key(self) -> str:
-        """Hash of everything the clip's rows depend on: file bytes and the settings."""
-        h = hashlib.sha1(Path(self.path).read_bytes())
-        h.update(json.dumps([self.pair, list(self.methods), self.fit]).encode())
+        """Hash of everything the clip's rows depend on, like a sweep cell id: the content of
+        the motion file (and of its ASF and labels: sweep_folder.clip_digest), the settings,
+        the reading options and the project version (a new version recomputes)."""
+        h = hashlib.sha256(clip_digest(self.path).encode())
+        settings = [self.pair, list(self.methods), self.fit, versions()["version_package"]]
+        if self.read:  # only when given, so keys of runs without reading flags stay as they are
+            settings.append([list(p) for p in self.read])
+        h.update(json.dumps(settings).encode())
         return h.hexdigest()
 
 
@@ -205,7 +215,7 @@ def run_clip(job: ClipJob) -> list[dict[str, Any]]:
                             "pair": "", "placement": "", "anomalies": "", "notes": ""}
     notes: list[str] = []
     try:
-        clip = load_clip(path)
+        clip = load_clip(path, options=ReadOptions.from_key(job.read) if job.read else None)
         roles = roles_for(clip.motion.skeleton)
         base["flavour"] = _flavour(path, clip.motion.skeleton)
         base["anomalies"] = "; ".join(compact_anomaly(a) for a in clip.notes.get("anomalies", []))
@@ -319,9 +329,10 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
                workers: int | None = None,
                progress: bool = True, clips: Sequence[str | os.PathLike] | None = None,
                clip_fn: Callable[[ClipJob], list[dict[str, Any]]] = run_clip,
-               force: bool = False) -> list[dict[str, Any]]:
+               force: bool = False, read: ReadOptions | None = None) -> list[dict[str, Any]]:
     """Run every clip of ``data`` (or the given ``clips``) not yet stored in ``out``; write the
     tables; return all rows in table order. ``workers`` defaults to all cores; 1 = in process.
+    ``read``: how the clips are read (``--unit/--up/--height/--roles``; None = detected).
 
     ``out`` is claimed for ``corpus`` (bench.io.OutputDir: a non-empty folder that is not an
     earlier corpus is refused unless ``force``) and locked while the run lasts (a second corpus
@@ -337,14 +348,17 @@ def run_corpus(data: str | os.PathLike, pair: str, out: str | os.PathLike,
     od = OutputDir.claim(out, "corpus", force)
     with folder_lock(od.root, "corpus"):
         od.subdir("clips")
-        return _run_corpus(paths, pair_arg, od, methods, fit, workers, progress, clip_fn)
+        return _run_corpus(paths, pair_arg, od, methods, fit, workers, progress, clip_fn,
+                           read.key() if read is not None else ())
 
 
 def _run_corpus(paths: list[Path], pair_arg: str, od: OutputDir, methods: tuple[str, ...],
                 fit: str, workers: int | None, progress: bool,
-                clip_fn: Callable[[ClipJob], list[dict[str, Any]]]) -> list[dict[str, Any]]:
+                clip_fn: Callable[[ClipJob], list[dict[str, Any]]],
+                read: tuple = ()) -> list[dict[str, Any]]:
     out = od.root
-    jobs = [ClipJob(str(p.resolve()), pair_arg, methods, fit, str(out.resolve())) for p in paths]
+    jobs = [ClipJob(str(p.resolve()), pair_arg, methods, fit, str(out.resolve()), read)
+            for p in paths]
     remove_stale_temps(clips_dir(out))  # half-written files of a killed run (its PID is gone)
     results: dict[str, list[dict[str, Any]]] = {}
     todo = []

@@ -2,12 +2,11 @@
 
 Each cell builds the remote variant of the pair's local scene (bench.spaces.variants), runs
 ``bench.pipeline.adapt_clip`` in memory and stores one metrics row. Crash safety: every finished
-cell is written to ``OUT/cells/<cell_id>.json`` through a temp file and ``os.replace``, so a cell
-file is either complete or absent; ``OUT/results.parquet`` (and ``results.csv``) are rebuilt from
-the cell files of the sweep's own cells at the end of every run. A rerun with the same ``OUT``
-skips the finished cells, so an interrupted sweep resumes and no cell is ever stored twice (the
-cell id names the file). The cell id hashes the inputs that decide the result: the axes, the
-motion file's content (a clip changed at the same path gets new cells) and the project version.
+cell is written to ``OUT/cells/<cell_id>.json`` (temp file + ``os.replace``: complete or absent);
+``OUT/results.parquet`` (and ``results.csv``) are rebuilt from the sweep's own cell files at the
+end of every run. A rerun with the same ``OUT`` skips the finished cells (an interrupted sweep
+resumes, no cell is stored twice). The cell id hashes what decides the result: the axes, the
+motion file's content, the reading flags (``--unit/--up/--height/--roles``) and the version.
 
 One sweep per ``OUT`` at a time: :func:`run_sweep` holds an advisory lock on it (a second sweep
 refuses at once, naming the holder's PID). Workers die with the sweep (``PR_SET_PDEATHSIG``, and
@@ -15,9 +14,9 @@ a watchdog on their parent's PID); the scratch folder of the variants is removed
 after an error (a SIGKILLed sweep's one is removed by the next sweep).
 
 Row columns: the axes (``clip``, ``pair``, ``size``, ``yaw_deg``, ``object``, ``method``,
-``param_<name>``, ``cp_count`` when swept), ``status`` (ok | invalid_variant | error) and
-``message``, the avatar metrics under their metrics.json names, the user's with a ``user_``
-prefix, ``frames``, ``fps``, adapter timing, ``cell_seconds``, ``version_*`` and ``cell_id``.
+``param_<name>``, ``cp_count`` when swept, ``read_<flag>`` when given), ``status`` (ok |
+invalid_variant | error) and ``message``, the avatar metrics under their metrics.json names, the
+user's with ``user_``, ``frames``, ``fps``, adapter timing, ``cell_seconds``, ``version_*``, ``cell_id``.
 """
 
 from __future__ import annotations
@@ -46,6 +45,7 @@ import numpy
 from tqdm import tqdm
 
 from adapter.config import AdapterConfig
+from bench.clips.load import read_columns
 from bench.io import remove_stale_temps
 from bench.locks import folder_lock
 from bench.spaces.variants import VariantError
@@ -185,6 +185,7 @@ class Cell:
     cp_count: int | None = None  # keep this many of ``object``'s control points (Fig. 14)
     seat_raise_m: float = 0.0  # raise ``object``'s seat (bench.spaces.variants, non-affine)
     clip_hash: str = ""  # content hash of the motion file (and its ASF, labels): clip_digest
+    read: tuple[tuple[str, Any], ...] = ()  # --unit/--up/--height/--roles: ReadOptions.key()
 
     @property
     def cell_id(self) -> str:
@@ -199,6 +200,7 @@ class Cell:
             d["cp_count"] = int(self.cp_count)
         if self.seat_raise_m:
             d["seat_raise_m"] = float(self.seat_raise_m)
+        d.update({"read": [list(p) for p in self.read]} if self.read else {})  # another unit
         key = json.dumps(d, sort_keys=True)
         return hashlib.sha256(key.encode()).hexdigest()[:16]
 
@@ -213,6 +215,7 @@ class Cell:
             row["cp_count"] = float(self.cp_count)
         if self.seat_raise_m:
             row["seat_raise_m"] = float(self.seat_raise_m)
+        row.update(read_columns(self.read))
         return row
 
 
@@ -230,6 +233,7 @@ class SweepSpec:
     cp_counts: tuple[int | None, ...] = (None,)  # control points kept on ``object`` (Fig. 14)
     seat_raise_m: float = 0.0  # raise ``object``'s seat by this in every cell
     clip_hashes: tuple[str, ...] = ()  # clip_digest of each clip (same order), "" = none
+    read: tuple[tuple[str, Any], ...] = ()  # how motion files are read (ReadOptions.key())
 
     def n_cells(self) -> int:
         """Number of cells, without building them."""
@@ -247,7 +251,7 @@ class SweepSpec:
         hashes = dict(zip(self.clips, self.clip_hashes, strict=False))
         return [Cell(self.pair, clip, float(s), float(y), self.object, m,
                      tuple(zip(names, combo, strict=True)), n, self.seat_raise_m,
-                     hashes.get(clip, ""))
+                     hashes.get(clip, ""), self.read if clip != "default" else ())
                 for clip in self.clips for m in self.methods for combo in combos
                 for n in self.cp_counts for s in self.sizes for y in self.yaws]
 
@@ -312,12 +316,12 @@ def execute_cell(cell_fn: CellFn, cell: Cell) -> dict[str, Any]:
     return row
 
 
-def _init_worker(clips: tuple[str, ...], preload: bool, parent: int) -> None:
+def _init_worker(clips: tuple[tuple[str, tuple], ...], preload: bool, parent: int) -> None:
     die_with_parent(parent)
     if preload:
-        for c in clips:
+        for c in clips:  # (clip, read options)
             try:
-                load_clip(c)
+                load_clip(*c)
             except Exception:  # noqa: BLE001 - the cell itself will report it
                 pass
 
@@ -396,7 +400,7 @@ def _run_local(todo: list[Cell], out_dir, cell_fn: CellFn, workers: int | None, 
                 bar.update(1)
         return
 
-    clips = tuple(sorted({c.clip for c in todo}))
+    clips = tuple(dict.fromkeys((c.clip, c.read) for c in todo))
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx,
                              initializer=_init_worker,

@@ -25,7 +25,7 @@ import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 
 from bench.errors import BenchError
-from bench.io import atomic_path, pid_alive, write_json
+from bench.io import atomic_path, check_text, pid_alive, write_json
 
 SCRATCH_PREFIX = "avatar-sweep-"
 AXES = ("clip", "pair", "size", "yaw_deg", "object", "method")
@@ -124,8 +124,15 @@ def grid_dict(spec: Any) -> dict[str, Any]:
     """The grid a sweep spec (a dataclass) describes, as JSON values, without the clips'
     content hashes (a clip edited at the same path is the same grid: its cells get new ids,
     the old ones leave the table)."""
-    d = json.loads(json.dumps(asdict(spec)))
-    d.pop("clip_hashes", None)
+    return _grid(json.loads(json.dumps(asdict(spec))))
+
+
+def _grid(d: dict[str, Any]) -> dict[str, Any]:
+    """A recorded spec without what is not the grid: the clips' content hashes, and the reading
+    options when none are given (folders of sweeps older than ``--unit`` still resume)."""
+    d = {k: v for k, v in d.items() if k != "clip_hashes"}
+    if not d.get("read"):
+        d.pop("read", None)
     return d
 
 
@@ -142,8 +149,7 @@ def check_spec(out: str | Path, spec: Any) -> None:
     if not path.exists():
         return
     try:
-        old = json.loads(path.read_bytes().decode("utf-8"))["spec"]
-        old = {k: v for k, v in old.items() if k != "clip_hashes"}
+        old = _grid(json.loads(path.read_bytes().decode("utf-8"))["spec"])
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
         raise SweepError(MSG_BAD_SPEC_FILE.format(path=path, reason=type(e).__name__)
                          ) from None
@@ -246,13 +252,22 @@ def write_results(out_dir: str | Path, csv: bool = False, ids: Iterable[str] | N
     return final
 
 
+MSG_RESULTS_DIR = ("{path}: is a folder without results.parquet; expected a sweep's results "
+                   "file or its --out folder")
+
+
 def read_results(path: str | Path) -> list[dict[str, Any]]:
-    """Rows of a results.parquet (or results.csv) as dicts."""
+    """Rows of a results.parquet (or results.csv) as dicts; a sweep's ``--out`` folder reads
+    its results.parquet. A CSV must be UTF-8 text (one line naming the line otherwise)."""
     p = Path(path)
     if not p.exists():
         raise SweepError(f"{p}: results file not found")
+    if p.is_dir():
+        if not (p / "results.parquet").is_file():
+            raise SweepError(MSG_RESULTS_DIR.format(path=p))
+        p = p / "results.parquet"
     if p.suffix == ".csv":
-
+        check_text(p, "results CSV file")
         return pcsv.read_csv(p).to_pylist()
 
     try:

@@ -26,6 +26,7 @@ import numpy as np
 
 from adapter.config import AdapterConfig
 from bench import pipeline
+from bench.clips.load import ReadOptions
 from bench.pipeline import adapt_clip
 from bench.spaces.variants import VariantSpec, local_xml, variant_xml, write_pair
 from bench.studies.sweep_folder import SweepError, scratch_dir
@@ -40,18 +41,19 @@ _LOCALS: OrderedDict[tuple, tuple[Path, Scene]] = OrderedDict()
 
 
 @functools.lru_cache(maxsize=8)
-def load_clip(clip: str) -> pipeline.LoadedClip:
+def load_clip(clip: str, read: tuple[tuple[str, Any], ...] = ()) -> pipeline.LoadedClip:
     """The clip as ``bench.pipeline.LoadedClip`` (grounded, rest frame dropped), once per process.
 
     ``default`` is the embedded generated clip (bench.motion_gen.generator) with its labels; a
     motion file with ``CLIP.labels.csv`` beside it loads those labels too
-    (bench.pipeline.load_clip).
+    (bench.pipeline.load_clip). ``read``: the reading flags (``--unit/--up/--height/--roles``
+    as ``ReadOptions.key()``; none = detected from the skeleton).
     """
     if clip == "default":
         return pipeline.default_clip()[0]
     if not Path(clip).exists():
         raise SweepError(f"--motion {clip}: file not found")
-    return pipeline.load_clip(clip)
+    return pipeline.load_clip(clip, options=ReadOptions.from_key(read) if read else None)
 
 
 def variant_spec(cell: Any) -> VariantSpec:
@@ -112,7 +114,7 @@ def _config(cell: Any) -> AdapterConfig | None:
 def run_cell(cell: Any) -> dict[str, Any]:
     """Production cell: variant -> adapt_clip in memory -> flat metrics row, reusing the
     clip, the local side and the user's probe and metrics across the cells of a process."""
-    clip = load_clip(cell.clip)
+    clip = load_clip(cell.clip, getattr(cell, "read", ()))
     result = adapt_clip(cell_pair(cell), clip, method=cell.method, config=_config(cell),
                         reuse_user=True)
     return flatten_metrics(result.metrics)
@@ -123,7 +125,7 @@ def reference_cell(cell: Any) -> dict[str, Any]:
     anew, both scenes written and loaded, the user probed again): what the fast path must
     equal, apart from timing columns."""
     load_clip.cache_clear()
-    clip = load_clip(cell.clip)
+    clip = load_clip(cell.clip, getattr(cell, "read", ()))
     result = adapt_clip(build_pair(cell), clip, method=cell.method, config=_config(cell))
     return flatten_metrics(result.metrics)
 

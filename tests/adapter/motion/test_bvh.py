@@ -18,6 +18,12 @@ from adapter.motion.bvh import (
     read_bvh,
     write_bvh,
 )
+from adapter.motion.bvh_parse import (
+    MSG_HUGE_OFFSET,
+    MSG_HUGE_ROTATION,
+    OFFSET_MAX_UNITS,
+    ROTATION_MAX_DEG,
+)
 from adapter.motion.roles import roles_for
 from adapter.motion.rotations import quat_to_mat, rotvec_to_quat
 from adapter.motion.skeleton import Motion, Skeleton, end_site_positions, fk
@@ -171,6 +177,12 @@ MALFORMED = {
     "nan": (variant("0 0 0 0 0 0 0 0 90", "0 0 0 0 0 0 0 nan 90"), 25,
             "frame 1: non-finite value nan for channel 'a Xrotation'"),
     "nan_offset": (variant("OFFSET 10 0 0", "OFFSET 10 NaN 0"), 12, "OFFSET of 'b' is NaN"),
+    "huge_offset": (variant("OFFSET 10 0 0", "OFFSET 10 1e300 0"), 12,
+                    MSG_HUGE_OFFSET.format(what="OFFSET of 'b'", value="1e300",
+                                           limit=OFFSET_MAX_UNITS)),
+    "huge_rotation": (variant("0 0 0 0 0 0 0 0 90", "0 0 0 0 0 0 0 1e30 90"), 25,
+                      MSG_HUGE_ROTATION.format(frame=1, value="1e30", channel="a Xrotation",
+                                               limit=ROTATION_MAX_DEG)),
     "missing_close_brace": (variant("      }\n    }\n", "      }\n"), 20,
                             "MOTION reached with 1 unclosed '{' (joint 'base' opened at line 2)"),
     "extra_close_brace": (variant("}\nMOTION", "}\n}\nMOTION"), 21, "'}' without matching '{'"),
@@ -351,3 +363,26 @@ def test_duplicate_joint_names_name_the_file_line_and_joint(tmp_path):
     with pytest.raises(BVHError, match=r"dup\.bvh:10: joint name 'a' is used twice \(first at "
                                        r"line 6\)"):
         read_bvh(p, scale=S)
+
+
+def test_huge_rotation_is_held_like_nan_in_later_frames_and_refused_in_frame_0(tmp_path):
+    """A 1e30-degree channel is no angle (sin and cos of it are noise): with ``allow_nan`` a
+    later frame holding one is listed in nan_frames with NaN rotations (held and flagged
+    downstream, as bench.clips.checks treats single far roots); frame 0 defines the skeleton
+    and is refused with its line, file and channel. An unwrapped 7200-degree spin is kept."""
+    p = tmp_path / "huge.bvh"
+    p.write_text(variant("1 2 3 90 0 0", f"1 2 3 {-5 * ROTATION_MAX_DEG:g} 0 0"))
+    m = read_bvh(p, scale=S, allow_nan=True)
+    assert m.info.nan_frames == (3,)
+    assert np.isnan(m.rotations[3, 0]).all() and np.isfinite(m.rotations[:3]).all()
+    assert np.isfinite(m.root_pos).all()
+    first = tmp_path / "huge0.bvh"
+    first.write_text(variant("0 0 0 0 0 0 0 0 0 0 0 0", "0 0 0 0 0 0 0 0 0 0 0 1e30"))
+    with pytest.raises(BVHError) as e:
+        read_bvh(first, scale=S, allow_nan=True)
+    assert str(e.value) == f"{first}:24: " + MSG_HUGE_ROTATION.format(
+        frame=0, value="1e30", channel="b Yrotation", limit=ROTATION_MAX_DEG)
+    spin = tmp_path / "spin.bvh"
+    spin.write_text(variant("1 2 3 90 0 0", "1 2 3 7290 0 0"))
+    a, b = read_bvh(spin, scale=S), read_bvh(DATA / "chain_zxy.bvh", scale=S)
+    assert np.allclose(a.positions(), b.positions(), atol=1e-9)  # 7290 = 90 + 20 turns
