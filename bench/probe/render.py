@@ -37,6 +37,7 @@ from bench.probe.render_marks import (
     room_camera,
     room_outline,
 )
+from metrics.penetration import DEEP_M
 
 if TYPE_CHECKING:
     from adapter.motion.roles import Roles
@@ -168,7 +169,7 @@ class SceneView:
             self.view.height)
 
     def render(self, qpos_block: np.ndarray, root_xy: np.ndarray | None = None,
-               label: str = "", lines: Sequence[str] = ()) -> np.ndarray:
+               label: str = "", lines: Sequence[str] = (), tint: bool = True) -> np.ndarray:
         """RGB image (H, W, 3) uint8 of the pose ``qpos_block`` (see AvatarModel.qpos_of),
         captioned with the title + ``label`` and the ``lines`` below it; furniture geoms the
         body is more than 1 cm inside are drawn red."""
@@ -188,7 +189,7 @@ class SceneView:
             self.cam.distance = self.room_camera.distance
         self._ctx.make_current()
         mj.mjv_updateScene(m, d, self.opt, None, self.cam, mj.mjtCatBit.mjCAT_ALL, self.scene)
-        if self._depth is not None:
+        if self._depth is not None and tint:
             self._tint(self._depth.offending(d))
         if self.cam.orthographic:  # the picture's height in metres, whatever the release's fovy
             for c in self.scene.camera:
@@ -300,8 +301,11 @@ class SideBySide:
         """(H, 2W, 3) picture of motion frame ``i``."""
         t = f"t={i / self.user.fps:.2f} s"
         cu, ca = self.captions(i)
-        lf = self.left.render(self._qu[i], self.user.root_pos[i, :2], t, cu)
-        rf = self.right.render(self._qa[i], self.avatar.root_pos[i, :2], t, ca)
+        mk = self.marks  # the per-geom test only on frames the probe found > 1 cm deep
+        deep = (True, True) if mk is None else (mk.local.depth[i] > DEEP_M,
+                                                mk.remote.depth[i] > DEEP_M)
+        lf = self.left.render(self._qu[i], self.user.root_pos[i, :2], t, cu, deep[0])
+        rf = self.right.render(self._qa[i], self.avatar.root_pos[i, :2], t, ca, deep[1])
         return np.concatenate([lf, rf], axis=1)
 
     def close(self) -> None:
