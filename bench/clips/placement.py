@@ -85,6 +85,15 @@ def _bone_samples(parents: np.ndarray, offsets: np.ndarray, step: float
     return np.array(child, int), np.array(par, int), np.array(frac)
 
 
+COLLISION_CHUNK_POINTS = 32_768  # bone sample points per signed-distance query (~10 MB each)
+
+
+def _min_distance(scene, P: np.ndarray) -> float:
+    """Least signed distance (m) of points (M, 3) to the scene's furniture, in bounded blocks."""
+    return min((float(scene.signed_distance(P[s:s + COLLISION_CHUNK_POINTS]).min())
+                for s in range(0, len(P), COLLISION_CHUNK_POINTS)), default=np.inf)
+
+
 def _collisions(scene, pos: np.ndarray, resting: np.ndarray, rule: ContactRule,
                 samples: tuple[np.ndarray, np.ndarray, np.ndarray]
                 ) -> tuple[np.ndarray, tuple[int, int, int] | None]:
@@ -94,19 +103,24 @@ def _collisions(scene, pos: np.ndarray, resting: np.ndarray, rule: ContactRule,
     if not scene.objects:
         return np.zeros(F, dtype=bool), None
     child, par, frac = samples
-    pts = np.concatenate([pos[:, :1], pos[:, par] + frac[:, None] * (pos[:, child]
-                                                                     - pos[:, par])], axis=1)
     owner = np.concatenate([[0], child])
-    d = scene.signed_distance(pts.reshape(-1, 3)).reshape(F, pts.shape[1], -1)
-    inside = d < -rule.pen_tol
-    rest = resting[:, owner, None] & (d > -rule.rest_depth)
-    bad = inside & ~rest
-    frames = bad.any(axis=(1, 2))
-    if not frames.any():
-        return frames, None
-    f = int(np.argmax(frames))
-    p, o = (int(x[0]) for x in np.nonzero(bad[f]))
-    return frames, (f, int(owner[p]), o)
+    frames = np.zeros(F, dtype=bool)
+    first: tuple[int, int, int] | None = None
+    step = max(1, COLLISION_CHUNK_POINTS // len(owner))  # bounded memory on long clips
+    for s in range(0, F, step):
+        c = pos[s:s + step]
+        pts = np.concatenate([c[:, :1], c[:, par] + frac[:, None] * (c[:, child] - c[:, par])],
+                             axis=1)
+        d = scene.signed_distance(pts.reshape(-1, 3)).reshape(len(c), pts.shape[1], -1)
+        inside = d < -rule.pen_tol
+        rest = resting[s:s + step][:, owner, None] & (d > -rule.rest_depth)
+        bad = inside & ~rest
+        frames[s:s + step] = bad.any(axis=(1, 2))
+        if first is None and frames[s:s + step].any():
+            f = int(np.argmax(frames[s:s + step]))
+            p, o = (int(x[0]) for x in np.nonzero(bad[f]))
+            first = (s + f, int(owner[p]), o)
+    return frames, first
 
 
 def check_placement(motion: Motion, scene, wall_margin: float = 0.1, stride: int = 2,
@@ -184,7 +198,7 @@ def place_in_room(motion: Motion, scene, min_clearance: float = 0.15, wall_margi
         for off in sorted(np.arange(-2.0, 2.01, 0.1), key=abs):
             shift = centre + off * normal
             P = np.column_stack([xy + shift, flat[:, 2]])
-            clear = (float(scene.signed_distance(P).min()) if scene.objects else np.inf)
+            clear = _min_distance(scene, P) if scene.objects else np.inf
             wall = float(-polygon_signed_distance(rxy + shift, room).max())
             ok = wall >= wall_margin and (clear >= min_clearance or not _collisions(
                 scene, P.reshape(pos.shape), resting, rule, samples)[0].any())

@@ -155,7 +155,7 @@ def user_side(user: Motion, local: Any, roles: Roles, labels: Any = None,
               physics: bool = False) -> UserSide:
     """Probe ``user`` in the ``local`` scene and compute its summary block (see evaluate)."""
     F = len(user)
-    ur = probe_for(local, user.skeleton, roles).measure_motion(user)
+    ur = probe_for(local, user.skeleton, roles).measure_motion(user, per_geom=False)
     user_geo = M.contacts_from_distance(ur.key_dist)
     if labels is not None:
         user_ref = M.contacts_from_labels(label_matrix(labels, F), ur.object_names)
@@ -214,7 +214,7 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
     F = len(user)
     us = (cached_user_side if reuse_user else user_side)(user, pair.local, roles, labels, physics)
     ur, user_ref, user_contact = us.probe, us.ref, us.contact
-    ar = probe_for(pair.remote, avatar.skeleton, roles).measure_motion(avatar)
+    ar = probe_for(pair.remote, avatar.skeleton, roles).measure_motion(avatar, per_geom=False)
     lnames, rnames = ur.object_names, ar.object_names
     to_remote = np.array([rnames.index(n) if n in rnames else -1 for n in lnames] + [-1])
     avatar_ref = to_remote[np.where(user_ref >= 0, user_ref, len(lnames))]

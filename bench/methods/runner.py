@@ -157,6 +157,7 @@ def run_method(method: str, pair: Any, motion: Motion, roles: Any, config: Any =
             rec.cpu_ms_total = cpu
         root[i] = rec.root_pos
         rots[i] = rec.rotations
+        rec.root_pos, rec.rotations = root[i], rots[i]  # views: no second copy of the pose
         frames.append(rec)
     avatar = Motion(motion.skeleton, motion.fps, root, rots,
                     source=f"avatar<{motion.source}> ({ref.name})")

@@ -179,14 +179,20 @@ class Probe:
         q = self.avatar.qpos_of(root_pos, rotations)[None]
         return self._run(q).frame(0)
 
-    def measure_motion(self, motion: Motion) -> ProbeResult:
-        """Measure every frame of ``motion`` (its skeleton must be the probe's)."""
+    def measure_motion(self, motion: Motion, per_geom: bool = True) -> ProbeResult:
+        """Measure every frame of ``motion`` (its skeleton must be the probe's).
+
+        ``per_geom=False`` keeps memory bounded on long clips (evaluation): ``depth`` is then
+        (F, 1, 1 + n_objects), the deepest of all avatar geoms per column (so ``floor_depth``,
+        ``object_depth`` and ``furniture_depth`` are the same numbers), and ``contact_depth``
+        is None; every other array is as with ``per_geom=True``.
+        """
         if motion.skeleton.n_joints != self.skeleton.n_joints:
             raise BenchError(f"motion {motion.source}: {motion.skeleton.n_joints} joints, probe "
                              f"avatar has {self.skeleton.n_joints}")
-        return self._run(self.avatar.qpos_of(motion.root_pos, motion.rotations))
+        return self._run(self.avatar.qpos_of(motion.root_pos, motion.rotations), per_geom)
 
-    def _run(self, Q: np.ndarray) -> ProbeResult:
+    def _run(self, Q: np.ndarray, per_geom: bool = True) -> ProbeResult:
         bad = ~np.isfinite(Q).all(axis=1)
         if bad.any():  # MuJoCo's collision code segfaults on NaN geom poses: refuse them
             first = np.flatnonzero(bad)
@@ -194,16 +200,21 @@ class Probe:
                              f"{int(first[0])} (hold or drop bad frames before probing)")
         F, J, G, n_obj = Q.shape[0], self.skeleton.n_joints, self._G, self.n_objects
         cfg = self.config
+        C = min(cfg.chunk, F)
         lowest = np.empty(F)
-        depth = np.zeros((F, G, 1 + n_obj))
-        contact_depth = np.zeros((F, G, 1 + n_obj))
         key_dist = np.full((F, 5, n_obj), cfg.distmax)
         key_height = np.empty((F, 5))
         joint_pos = np.empty((F, J, 3))
-        C = min(cfg.chunk, F)
+        foot_points = np.empty((F, 4, 3))
+        if per_geom:
+            depth = np.zeros((F, G, 1 + n_obj))
+            contact_depth: np.ndarray | None = np.zeros((F, G, 1 + n_obj))
+        else:  # per-chunk buffers, reduced over the geoms into depth (F, 1, 1 + n_obj)
+            depth = np.zeros((F, 1, 1 + n_obj))
+            contact_depth = None
+            d_buf, c_buf = np.zeros((C, G, 1 + n_obj)), np.zeros((C, G, 1 + n_obj))
         gx = np.empty((C, G, 3))
         gm = np.empty((C, G, 9))  # geom rotation matrices, row-major
-        foot_points = np.empty((F, 4, 3))
         cap = C * cfg.max_contacts_per_frame
         cf = np.empty(cap, dtype=int)
         cg = np.empty((cap, 2), dtype=int)
@@ -212,6 +223,11 @@ class Probe:
             e = min(s + C, F)
             n_c = self._play(Q[s:e], gx, gm, joint_pos[s:e], cf, cg, cd)
             n = e - s
+            if per_geom:
+                dep, cdep = depth[s:e], contact_depth[s:e]
+            else:
+                dep, cdep = d_buf[:n], c_buf[:n]
+                cdep[:] = 0.0
             low = gx[:n, :, 2] - np.einsum("fgk,gk->fg", np.abs(gm[:n, :, 6:9]), self._ext)
             low -= self._rad
             fg = self._foot_idx
@@ -219,15 +235,18 @@ class Probe:
             foot_points[s:e] = gx[:n, fg] + np.einsum("fpab,pb->fpa", R, self._foot_local)
             low -= self.avatar.floor_z
             lowest[s:e] = low.min(axis=1)
-            depth[s:e, :, 0] = np.maximum(-low, 0.0)
-            depth[s:e, :, 1:] = self._exact.depths(gx[:n], gm[:n], n_obj)
+            dep[:, :, 0] = np.maximum(-low, 0.0)
+            dep[:, :, 1:] = self._exact.depths(gx[:n], gm[:n], n_obj)
             for k in range(5):
                 sel = self._key_of_local == k
                 key_height[s:e, k] = low[:, sel].min(axis=1) if sel.any() else np.nan
-            self._contacts(s, cf[:n_c], cg[:n_c], cd[:n_c], contact_depth, key_dist)
+            kd = key_dist[s:e]
+            self._contacts(0, cf[:n_c], cg[:n_c], cd[:n_c], cdep, kd)
             if n_obj and len(self._key_local):
-                self._distance_pass(s, Q[s:e], gx[:n], key_dist)
-                self._exact_key_dist(depth[s:e], key_dist[s:e])
+                self._distance_pass(0, Q[s:e], gx[:n], kd)
+                self._exact_key_dist(dep, kd)
+            if not per_geom:
+                depth[s:e, 0] = dep.max(axis=1)
         return ProbeResult(self.object_names, lowest, depth, key_dist, key_height, joint_pos,
                            foot_points, self.avatar.geom_joint, cfg.distmax,
                            self.avatar.floor_z, contact_depth)
