@@ -95,6 +95,20 @@ def _names_of(idx: np.ndarray, names: Sequence[str]) -> np.ndarray:
     return lut[np.where(idx >= 0, idx, len(names))]
 
 
+ROOM_EXIT_CHUNK_POINTS = 65_536  # joint positions per room-exit query (bounded memory)
+
+
+def _room_exit(xy: np.ndarray, room: np.ndarray) -> dict[str, float | None]:
+    """metrics.room_exit over blocks of frames (long clips in bounded memory): the counts add
+    and the maxima combine exactly, so the numbers are those of one call."""
+    step = max(1, ROOM_EXIT_CHUNK_POINTS // max(1, xy.shape[1]))
+    if len(xy) <= step:
+        return M.room_exit(xy, room)
+    parts = [M.room_exit(xy[s:s + step], room) for s in range(0, len(xy), step)]
+    return {"frames": float(sum(p["frames"] for p in parts)),
+            "max_m": max(p["max_m"] for p in parts)}
+
+
 def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
           test: np.ndarray, err: float, ref_user_depth: np.ndarray,
           user_contact: np.ndarray, room: np.ndarray | None) -> dict[str, float]:
@@ -109,7 +123,7 @@ def _side(res: ProbeResult, motion: Motion, roles: Roles, ref: np.ndarray,
     sm = M.smoothness(res.joint_pos, motion.fps)
     steps = M.step_lengths(foot_xy, foot_h, motion.fps, res.joint_pos[:, roles.root, :2])
     cs = M.contact_scores(ref, test)
-    exit_ = M.room_exit(res.joint_pos[..., :2], room) if room is not None else \
+    exit_ = _room_exit(res.joint_pos[..., :2], room) if room is not None else \
         {"frames": 0.0, "max_m": 0.0 if len(res.lowest) else None}
     penetrate = M.ground_penetrate(res.lowest)
     return {

@@ -83,3 +83,17 @@ def test_chunked_collision_check_matches_one_block(cmu_dir: Path,
         assert check_placement(motion, pair.local) == one
     P = np.random.default_rng(3).uniform([0, 0, 0], [5, 4, 2], size=(1000, 3))
     assert placement._min_distance(pair.local, P) == float(pair.local.signed_distance(P).min())
+
+
+def test_room_exit_in_blocks_equals_one_call(monkeypatch: pytest.MonkeyPatch) -> None:
+    import metrics as M
+    from bench.evaluation import evaluate as ev
+
+    room = np.asarray(load_pair_arg("office").local.room, float)
+    lo, hi = room.min(axis=0) - 0.5, room.max(axis=0) + 0.5  # some frames leave the room
+    xy = np.random.default_rng(5).uniform(lo, hi, size=(501, 7, 2))
+    one = M.room_exit(xy, room)
+    assert 0 < one["frames"] < 501 and one["max_m"] > 0.01
+    for pts in (1, 50, 700):
+        monkeypatch.setattr(ev, "ROOM_EXIT_CHUNK_POINTS", pts)
+        assert ev._room_exit(xy, room) == one
