@@ -86,7 +86,7 @@ def study_blocks(out: Path, workers: str) -> dict[str, str]:
         rows = read_results(sweep_out / "results.parquet")
         rep = out / f"rep_{name}"
         run([*BENCH, "report", "--results", str(sweep_out / "results.parquet"), "--out", str(rep),
-             "--force", "-q"])
+             "--force"])
         for src, dst in figs.items():
             shutil.copyfile(rep / "plots" / src, figures / dst)
         blocks[f"study-{name}"] = globals()[f"_block_{name}"](rows)
@@ -96,16 +96,16 @@ def study_blocks(out: Path, workers: str) -> dict[str, str]:
 def _block_beta(rows: list[dict[str, Any]], *_: Any) -> str:
     lines = ["| beta | heading error mean (deg) | heading error max (deg) |", "| --- | --- | --- |"]
     for b, r in sorted(by(rows, "param_beta").items()):
-        lines.append(f"| {b:g} | {fmt(r.get('avatar_heading_error_mean_deg'), 1)} | "
-                     f"{fmt(r.get('avatar_heading_error_max_deg'), 1)} |")
+        lines.append(f"| {b:g} | {fmt(r.get('heading_error_mean_deg'), 1)} | "
+                     f"{fmt(r.get('heading_error_max_deg'), 1)} |")
     return "\n".join(lines)
 
 
 def _block_delta(rows: list[dict[str, Any]], *_: Any) -> str:
     lines = ["| delta_root (m) | onset distance mean (m) | approaches |", "| --- | --- | --- |"]
     for d, r in sorted(by(rows, "param_delta_root").items()):
-        lines.append(f"| {d:g} | {fmt(r.get('avatar_root_onset_distance_m'))} | "
-                     f"{fmt(r.get('avatar_root_onset_count'), 0)} |")
+        lines.append(f"| {d:g} | {fmt(r.get('root_onset_distance_m'))} | "
+                     f"{fmt(r.get('root_onset_count'), 0)} |")
     return "\n".join(lines)
 
 
@@ -113,9 +113,9 @@ def _block_cp(rows: list[dict[str, Any]], *_: Any) -> str:
     lines = ["| chair control points | contact recall | contact error (cm) | furniture pen. max (cm) |",
              "| --- | --- | --- | --- |"]
     for n, r in sorted(by(rows, "cp_count").items()):
-        err = r.get("avatar_contact_error_mean_m")
-        pen = r.get("avatar_penetration_furniture_max_m")
-        lines.append(f"| {n:g} | {fmt(r.get('avatar_contact_recall'))} | "
+        err = r.get("contact_error_mean_m")
+        pen = r.get("penetration_furniture_max_m")
+        lines.append(f"| {n:g} | {fmt(r.get('contact_recall'))} | "
                      f"{fmt(None if err is None else 100 * err)} | "
                      f"{fmt(None if pen is None else 100 * pen, 1)} |")
     user = next(iter(by(rows, "cp_count").values()), {})
@@ -130,9 +130,9 @@ def _block_size(rows: list[dict[str, Any]], *_: Any) -> str:
     lines = ["| size | step length (m) | ratio to user | steps (user) | foot overlap (user) |",
              "| --- | --- | --- | --- | --- |"]
     for s, r in sorted(by(rows, "size").items()):
-        lines.append(f"| {100 * s:+.0f} % | {fmt(r.get('avatar_step_length_mean_m'), 3)} | "
-                     f"{fmt(r.get('avatar_step_length_ratio'))} | {fmt(r.get('avatar_steps'), 0)} "
-                     f"({fmt(r.get('user_steps'), 0)}) | {fmt(r.get('avatar_foot_overlap_frac'), 3)} "
+        lines.append(f"| {100 * s:+.0f} % | {fmt(r.get('step_length_mean_m'), 3)} | "
+                     f"{fmt(r.get('step_length_ratio'))} | {fmt(r.get('steps'), 0)} "
+                     f"({fmt(r.get('user_steps'), 0)}) | {fmt(r.get('foot_overlap_frac'), 3)} "
                      f"({fmt(r.get('user_foot_overlap_frac'), 3)}) |")
     return "\n".join(lines)
 
