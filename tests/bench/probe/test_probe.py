@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from types import SimpleNamespace
 
 import mujoco
@@ -146,21 +145,14 @@ def test_probe_measures_a_cmu_clip_repeatably(cmu_dir):
 
 
 
-def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel):
+def test_render_sheet_shows_user_left_and_avatar_right(tmp_path, skel, headless_gl):
     """Tiny offscreen render (skips when no headless GL): the orange user is in the left half,
     the blue avatar in the right half, and the CLI writes the same kind of sheet."""
     import imageio.v2 as imageio
 
     from adapter.motion.bvh import write_bvh
     from bench.cli import main
-    from bench.probe.render import ViewConfig, render_frames_png, select_gl
-
-    try:
-        select_gl()
-    except BenchError as e:
-        if os.environ.get("AVATAR_ADAPT_REQUIRE_GL") == "1":  # CI installs EGL/OSMesa: must run
-            pytest.fail(f"{e}; AVATAR_ADAPT_REQUIRE_GL=1 makes this a failure")
-        pytest.skip(str(e))
+    from bench.probe.render import ViewConfig, render_frames_png
     F = 10
     root = np.tile([0.0, 0.0, SOLE_BELOW_ROOT], (F, 1))
     m = Motion(skel, 30.0, root, identity(skel, F))

@@ -4,7 +4,6 @@ offscreen render (skips without headless GL unless AVATAR_ADAPT_REQUIRE_GL=1).""
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 from types import SimpleNamespace
@@ -14,7 +13,6 @@ import pytest
 
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion
-from bench.errors import BenchError
 from bench.probe.render_marks import (
     BODY_TOP_M,
     FIT_MARGIN,
@@ -63,25 +61,13 @@ def _scene(half: float, bodies: str = "") -> str:
             f'rgba="0.8 0.8 0.8 1"/>{bodies}</worldbody></mujoco>')
 
 
-def _need_gl() -> None:
-    from bench.probe.render import select_gl
-
-    try:
-        select_gl()
-    except BenchError as e:
-        if os.environ.get("AVATAR_ADAPT_REQUIRE_GL") == "1":
-            pytest.fail(f"{e}; AVATAR_ADAPT_REQUIRE_GL=1 makes this a failure")
-        pytest.skip(str(e))
-
-
-def test_render_one_scale_red_offender_shadow_and_captions() -> None:
+def test_render_one_scale_red_offender_shadow_and_captions(headless_gl: str) -> None:
     """User and avatar stand T-posed at the origin of a 4 x 4 m and a 2.4 x 2.4 m room; a box
     around the avatar's right hand (not in the user's room) is penetrated: it is drawn red, the
     caption says so, the avatar is as tall in pixels as the user and a floating shelf casts a
     shadow."""
     from bench.probe.render import SideBySide, ViewConfig
 
-    _need_gl()
     skel = humanoid()
     F = 3
     m = Motion(skel, 30.0, np.tile([0.0, 0.0, SOLE_BELOW_ROOT], (F, 1)), identity(skel, F))

@@ -7,9 +7,7 @@ Skips with a reason when chromium is absent, fails instead when AVATAR_ADAPT_REQ
 from __future__ import annotations
 
 import json
-import os
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -17,23 +15,10 @@ import imageio.v2 as imageio
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-import pytest
 
 from bench.cli import main
 
 WINDOW = (1280, 2000)  # px, width x height of the screenshot
-
-
-def _chromium() -> str:
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    if exe is None and Path("/usr/bin/chromium").exists():
-        exe = "/usr/bin/chromium"
-    if exe is None:
-        msg = "chromium not installed (apt-get install chromium)"
-        if os.environ.get("AVATAR_ADAPT_REQUIRE_BROWSER") == "1":
-            pytest.fail(msg + "; AVATAR_ADAPT_REQUIRE_BROWSER=1 makes this a failure")
-        pytest.skip(msg)
-    return exe
 
 
 def _browser(exe: str, tmp: Path, url: str, *args: str) -> subprocess.CompletedProcess:
@@ -63,7 +48,7 @@ def _rows() -> list[dict]:
     return rows
 
 
-def test_report_in_headless_chromium(tmp_path: Path) -> None:
+def test_report_in_headless_chromium(tmp_path: Path, chromium: str) -> None:
     sweep = tmp_path / "sweep"
     sweep.mkdir()
     pq.write_table(pa.Table.from_pylist(_rows()), sweep / "results.parquet")
@@ -85,7 +70,7 @@ def test_report_in_headless_chromium(tmp_path: Path) -> None:
     assert "e-1" not in page and ">nan<" not in page  # 1.034e-15 m prints 0
     assert "parameter beta" in page and "0.1, 0.2" in page  # the settings from sweep.json
 
-    exe = _chromium()
+    exe = chromium
     url = (out / "index.html").resolve().as_uri()
     dom = _browser(exe, tmp_path, url, "--dump-dom")
     assert dom.returncode == 0, dom.stderr[-2000:]
