@@ -19,7 +19,8 @@ from adapter.errors import ConfigError
 from adapter.motion.roles import roles_for
 from adapter.motion.rotations import quat_to_mat, rotvec_to_quat
 from adapter.motion.skeleton import Frame, Motion, fk
-from mjcf_scenes.scene import Scene, SpacePair
+from mjcf_scenes.scene import SpacePair
+from tests.adapter.limbs import lateral_forward, limb_depth, raised_thigh
 from tests.adapter.rooms import ROOM, make_pair
 from tests.adapter.rooms import rz as _rz
 from tests.adapter.rooms import scene as _scene
@@ -103,17 +104,6 @@ def test_scaled_room_root_follows_floor_map_and_feet_stay_planted(walk: Motion) 
 
 
 # ---------------------------------------------------------------- synthetic clips
-def _lateral_flex(skel, roles) -> tuple[np.ndarray, np.ndarray]:
-    """Unit lateral axis (left) and forward axis of the rest pose."""
-    from adapter.kinematics import KinematicModel
-
-    km = KinematicModel(skel)
-    lat = km.rest_pos[roles.hip[0]] - km.rest_pos[roles.hip[1]]
-    lat /= np.linalg.norm(lat)
-    fwd = np.cross(lat, [0, 0, 1.0])
-    return lat, fwd / np.linalg.norm(fwd)
-
-
 @pytest.fixture(scope="module")
 def skel(walk: Motion):
     """The CMU skeleton (the synthetic clips reuse it)."""
@@ -123,7 +113,7 @@ def skel(walk: Motion):
 def _pose(skel, roles, hip_flex: float, knee_flex: float, arm_down: float,
           reach: float = 0.0) -> np.ndarray:
     """Local rotations (J, 4): legs flexed about the lateral axis, arms lowered from the T-pose."""
-    lat, fwd = _lateral_flex(skel, roles)
+    lat, fwd = lateral_forward(skel, roles)
     q = np.zeros((skel.n_joints, 4))
     q[:, 0] = 1.0
     for s in (0, 1):
@@ -142,7 +132,7 @@ def sit_clip(skel, fps: float = 120.0):
     Returns (motion, pair with the chair moved/rotated in the remote room, seat info).
     """
     roles = roles_for(skel)
-    lat, fwd = _lateral_flex(skel, roles)
+    lat, fwd = lateral_forward(skel, roles)
     T = int(5 * fps)
     t = np.arange(T) / fps
     # phases: approach 0-1.5 s, sit 1.5-2.5, seated 2.5-3, stand 3-4, leave 4-5
@@ -221,7 +211,7 @@ def _lowered_rotated_table(skel):
     top, pair)."""
     roles = roles_for(skel)
     clip, pos, R = _table_clip(skel, roles)
-    _, fwd = _lateral_flex(skel, roles)
+    _, fwd = lateral_forward(skel, roles)
     rh = roles.hand[1]
     probe = Adapter(make_pair({}), skel, roles)
     tip = _hand_tip(probe, clip, 1)[0]
@@ -253,7 +243,7 @@ def test_hand_on_table_top_follows_lower_rotated_table(skel) -> None:
 def _reach_setup(skel, drop: float, push: float, floor_follows: bool = True):
     roles = roles_for(skel)
     clip, pos, _ = _table_clip(skel, roles, frames=60)
-    _, fwd = _lateral_flex(skel, roles)
+    _, fwd = lateral_forward(skel, roles)
     rh = roles.hand[1]
     top = float(pos[rh, 2] - 0.02)
     # a table top slab (no legs), so the feet are far from it and only the hand interacts
@@ -415,7 +405,7 @@ def test_hand_leaving_table_does_not_snap(skel) -> None:
     """With the paper's weights the arm solution ignores omega until ~1e-5, then snaps back."""
     roles = roles_for(skel)
     clip, pos, _ = _table_clip(skel, roles)
-    _, fwd = _lateral_flex(skel, roles)
+    _, fwd = lateral_forward(skel, roles)
     rh = roles.hand[1]
     tip = _hand_tip(Adapter(make_pair({}), skel, roles), clip, 1)[0]
     top = float(min(tip[2], pos[rh, 2]))
@@ -581,48 +571,12 @@ def test_generated_walk_feet_stay_planted_in_a_scaled_room(size: float, tmp_path
 
 
 # ---------------------------------------------------------------- limb clearance (beyond Sec. 8)
-def _limb_depth(m: Motion, roles, scene: Scene, radii=(0.045, 0.04, 0.07, 0.05)) -> np.ndarray:
-    """Per-frame max penetration (m) of the limb capsules (dense: 40 points a bone) into objects."""
-    pos = m.positions()
-    t = np.linspace(0.0, 1.0, 40)
-    out = np.zeros(len(m))
-    for s in (0, 1):
-        chains = [(roles.shoulder[s], roles.elbow[s], radii[0]),
-                  (roles.elbow[s], roles.hand[s], radii[1]),
-                  (roles.hip[s], roles.knee[s], radii[2]),
-                  (roles.knee[s], roles.foot[s], radii[3])]
-        for a, b, r in chains:
-            p = pos[:, a, None] + t[None, :, None] * (pos[:, b] - pos[:, a])[:, None]
-            for obj in scene.objects.values():
-                sd = obj.signed_distance(p.reshape(-1, 3)).reshape(len(m), -1)
-                out = np.maximum(out, np.maximum(r - sd, 0.0).max(axis=1))
-    return out
-
-
 def _raised_knee(skel, frames: int = 30):
     """Still pose: left thigh raised forward horizontally (hip and knee flexed 90 deg), a box
     under the thigh (x from 10 cm past the hip to 12 cm before the knee, inner edge on the
     thigh axis) whose top is 10 cm below the thigh capsule locally and cuts 5 cm into it in the
     remote room (height scaled, importance thresholds tiny: the avatar pose is the user's)."""
-    roles = roles_for(skel)
-    lat, fwd = _lateral_flex(skel, roles)
-    q = np.zeros((skel.n_joints, 4))
-    q[:, 0] = 1.0
-    q[roles.hip[0]] = rotvec_to_quat(-0.5 * math.pi * lat)
-    q[roles.knee[0]] = rotvec_to_quat(0.5 * math.pi * lat)
-    for s, sign in ((0, 1.0), (1, -1.0)):
-        q[roles.shoulder[s]] = rotvec_to_quat(-sign * 1.2 * fwd)
-    pos, _ = fk(skel, np.zeros(3), q)
-    root = np.array([0.0, 0.0, 0.08 - pos[roles.foot[1], 2]])
-    pos, _ = fk(skel, root, q)
-    hip, knee = pos[roles.hip[0]], pos[roles.knee[0]]
-    thigh_z = 0.5 * (hip[2] + knee[2])
-    x0, x1 = float(hip @ fwd) + 0.10, float(knee @ fwd) - 0.12
-    y_in = float(0.5 * (hip + knee) @ lat)
-    top = thigh_z - 0.07 - 0.10
-    c = 0.5 * (x0 + x1) * fwd + (y_in + 0.25) * lat
-    box = (np.array([c[0], c[1], top / 2]), np.array([0.5 * (x1 - x0), 0.25, top / 2]),
-           math.atan2(fwd[1], fwd[0]))
+    root, q, _, thigh_z, top, box = raised_thigh(skel, 0.07)
     new_top = thigh_z - 0.07 + 0.05
     pair = make_pair({"box": box}, obj_tf={"box": (0.0, (0.0, 0.0), new_top / top)},
                      floor_follows=False)
@@ -635,12 +589,12 @@ def test_limb_clearance_pushes_a_thigh_out_of_a_box_edge(skel) -> None:
     clip, pair = _raised_knee(skel)
     roles = roles_for(skel)
     cfg = AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)}, limb_clearance=False)
-    user = _limb_depth(clip, roles, pair.local)
+    user = limb_depth(clip, roles, pair.local)
     plain = Adapter(pair, skel, roles, cfg).run(clip)
-    off = _limb_depth(plain, roles, pair.remote)
+    off = limb_depth(plain, roles, pair.remote)
     ad = Adapter(pair, skel, roles, cfg.replace(limb_clearance=True))
     avatar, diags = ad.run(clip, return_diagnostics=True)
-    on = _limb_depth(avatar, roles, pair.remote)
+    on = limb_depth(avatar, roles, pair.remote)
     assert user.max() == 0.0 and off.min() > 0.045  # the paper's stages leave the 5 cm cut
     assert on.max() < 0.01
     assert all("clear_lfoot" in d.flags for d in diags)
@@ -665,7 +619,7 @@ def test_limb_clearance_identity_rooms_stay_exact(walk: Motion, skel) -> None:
     roles = roles_for(skel)
     a_on, d_on = Adapter(same, skel, roles, cfg).run(clip, return_diagnostics=True)
     a_off = Adapter(same, skel, roles, cfg.replace(limb_clearance=False)).run(clip)
-    assert _limb_depth(clip, roles, pair.local).max() > 0.0  # thighs do touch the seat
+    assert limb_depth(clip, roles, pair.local).max() > 0.0  # thighs do touch the seat
     assert np.abs(a_on.rotations - a_off.rotations).max() < 1e-12
     assert not any(f.startswith("clear_") for d in d_on for f in d.flags)
 
@@ -679,8 +633,8 @@ def test_limb_clearance_keeps_a_hand_on_the_table(skel) -> None:
     assert np.linalg.norm(pa[rh] - diags[-1].targets_O[2]) < 0.02
     assert abs((pa[rh, 2] - new_top) - (pos[rh, 2] - top)) < 0.02
     # the forearm is no deeper in the table than the user's is in theirs (+5 mm)
-    user = _limb_depth(clip, roles, pair.local)
-    assert _limb_depth(avatar, roles, pair.remote)[-1] < user[-1] + 0.005
+    user = limb_depth(clip, roles, pair.local)
+    assert limb_depth(avatar, roles, pair.remote)[-1] < user[-1] + 0.005
 
 
 def test_history_is_a_bounded_ring_and_run_returns_every_frame(walk: Motion) -> None:

@@ -8,19 +8,15 @@ problem; the first version switched between them, moving the shin 12-39 cm in on
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from adapter.adapter import Adapter
 from adapter.config import AdapterConfig
 from adapter.motion.roles import roles_for
-from adapter.motion.rotations import rotvec_to_quat
-from adapter.motion.skeleton import Motion, fk
+from adapter.motion.skeleton import Motion
+from tests.adapter.limbs import RADII, limb_depth, raised_thigh
 from tests.adapter.rooms import make_pair
-
-RADII = (0.045, 0.04, 0.07, 0.05)  # upper arm, forearm, thigh, shin: the probe's capsules
 
 
 @pytest.fixture(scope="module")
@@ -30,53 +26,12 @@ def skel(cmu_dir):
     return read_bvh(cmu_dir / "07_01.bvh").drop_first().slice(0, 2).skeleton
 
 
-def limb_depth(m: Motion, roles, scene) -> np.ndarray:
-    """Per-frame max penetration (m) of the four limbs' capsules (40 points a bone) in objects."""
-    pos = m.positions()
-    t = np.linspace(0.0, 1.0, 40)
-    out = np.zeros(len(m))
-    for s in (0, 1):
-        for a, b, r in ((roles.shoulder[s], roles.elbow[s], RADII[0]),
-                        (roles.elbow[s], roles.hand[s], RADII[1]),
-                        (roles.hip[s], roles.knee[s], RADII[2]),
-                        (roles.knee[s], roles.foot[s], RADII[3])):
-            p = pos[:, a, None] + t[None, :, None] * (pos[:, b] - pos[:, a])[:, None]
-            for obj in scene.objects.values():
-                sd = obj.signed_distance(p.reshape(-1, 3)).reshape(len(m), -1)
-                out = np.maximum(out, np.maximum(r - sd, 0.0).max(axis=1))
-    return out
-
-
 def edge_sweep(skel, cut: float = 0.05, frames: int = 240):
     """The thigh-over-a-box-edge sweep: (clip, pair). The box lies under the raised left thigh
     (from 10 cm past the hip to 12 cm before the knee, its inner long edge on the thigh axis),
     10 cm below the thigh capsule locally and ``cut`` m into it remotely; the body slides
     sideways from the thigh axis 12 cm over the top to 12 cm past the edge."""
-    roles = roles_for(skel)
-    from adapter.kinematics import KinematicModel
-
-    km = KinematicModel(skel)
-    lat = km.rest_pos[roles.hip[0]] - km.rest_pos[roles.hip[1]]
-    lat /= np.linalg.norm(lat)
-    fwd = np.cross(lat, [0.0, 0.0, 1.0])
-    fwd /= np.linalg.norm(fwd)
-    q = np.zeros((skel.n_joints, 4))
-    q[:, 0] = 1.0
-    q[roles.hip[0]] = rotvec_to_quat(-0.5 * math.pi * lat)
-    q[roles.knee[0]] = rotvec_to_quat(0.5 * math.pi * lat)
-    for s, sign in ((0, 1.0), (1, -1.0)):
-        q[roles.shoulder[s]] = rotvec_to_quat(-sign * 1.2 * fwd)
-    pos, _ = fk(skel, np.zeros(3), q)
-    root = np.array([0.0, 0.0, 0.08 - pos[roles.foot[1], 2]])
-    pos, _ = fk(skel, root, q)
-    hip, knee = pos[roles.hip[0]], pos[roles.knee[0]]
-    thigh_z = 0.5 * (hip[2] + knee[2])
-    x0, x1 = float(hip @ fwd) + 0.10, float(knee @ fwd) - 0.12
-    y_in = float(0.5 * (hip + knee) @ lat)
-    top = thigh_z - RADII[2] - 0.10
-    c = 0.5 * (x0 + x1) * fwd + (y_in + 0.25) * lat
-    box = (np.array([c[0], c[1], top / 2]), np.array([0.5 * (x1 - x0), 0.25, top / 2]),
-           math.atan2(fwd[1], fwd[0]))
+    root, q, lat, thigh_z, top, box = raised_thigh(skel, RADII[2])
     new_top = thigh_z - RADII[2] + cut
     pair = make_pair({"box": box}, obj_tf={"box": (0.0, (0.0, 0.0), new_top / top)},
                      floor_follows=False)
