@@ -7,6 +7,7 @@ silently drift from the code::
 
     python tools/regen_docs.py studies [--out out/docs]   # docs/STUDIES.md + docs/figures/*.png
     python tools/regen_docs.py corpus  [--out out/docs]   # README.md + docs/CORPUS.md corpus blocks
+    python tools/regen_docs.py perf    [--out out/docs]   # README.md's performance table
 
 ``--check`` prints what would change and exits 1 if anything differs, writing nothing. The prose
 around the blocks interprets the numbers: reread it after a regeneration.
@@ -15,9 +16,11 @@ around the blocks interprets the numbers: reread it after a regeneration.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -171,6 +174,73 @@ def corpus_blocks(out: Path, workers: str) -> dict[str, str]:
     return blocks
 
 
+LONG_CLIP = ("13_10.bvh", 17)  # issue 17's long clip: CMU 13_10 forward, backward, ... 17 passes
+
+
+def long_clip(data: Path, dst: Path) -> Path:
+    """Write issue 17's 40,749-frame (52 MB) clip: CMU 13_10 played forward and back 17 times."""
+    name, passes = LONG_CLIP
+    text = (data / name).read_text()
+    head, _, motion = text.partition("MOTION")
+    lines = motion.strip().splitlines()
+    frame_time, frames = lines[1], lines[2:]
+    body = [frames if k % 2 == 0 else frames[::-1] for k in range(passes)]
+    n = passes * len(frames)
+    dst.write_text(f"{head}MOTION\nFrames:\t{n}\n{frame_time}\n"
+                   + "\n".join("\n".join(b) for b in body) + "\n")
+    return dst
+
+
+def peak_rss_mb(cmd: list[str]) -> float:
+    """Peak resident memory (MB) of one avatar-bench command run as the only child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    run(cmd)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    if after <= before:
+        raise SystemExit("peak RSS not measurable: an earlier child used more memory")
+    return after / 1024.0  # Linux reports KiB
+
+
+def perf_blocks(out: Path, _workers: str) -> dict[str, str]:
+    """Run ``avatar-bench perf`` and ``adapt`` on the long clip; return README's performance table."""
+    data = Path(os.environ.get("AVATAR_ADAPT_DATA") or REPO.parent / "shared" / "mocap" / "cmu")
+    clip = long_clip(data, out / "long_13_10x17.bvh")
+    rss = peak_rss_mb([*BENCH, "adapt", "--motion", str(clip), "--pair", "office", "-q", "--force",
+                       "--out", str(out / "adapt_long")])
+    js = out / "perf.json"
+    run([*BENCH, "perf", "-q", "--force", "--json", str(js)])
+    d = json.loads(js.read_text())
+    it, st = d["interaction"], d["interaction"]["stage_ms_median"]
+    sw = d.get("sweep", {})
+    stages = ", ".join(f"{k} {v:.2f}" for k, v in st.items())
+    rows = [
+        ("machine", d["machine"]),
+        (f"adapter per frame, generated office interaction clip ({it['frames']} frames, "
+         f"{it['joints']} joints, {it['objects']} objects)",
+         f"wall median {fmt(it['adapter_ms_median'])} ms, p99 {fmt(it['adapter_ms_p99'])} ms; CPU "
+         f"median {fmt(it['adapter_cpu_ms_median'])} ms, p99 {fmt(it['adapter_cpu_ms_p99'])} ms"),
+        ("stages, median ms", stages),
+        ("lower bound (FK + compiled mappings + compiled signed distances, no optimisation)",
+         f"{fmt(it['lower_bound_ms_median'], 3)} ms (`adapter_over_lower_bound` "
+         f"{fmt(d['adapter_over_lower_bound'], 1)})"),
+        ("first step of a new Adapter (`first_step_ms`)", f"{fmt(d['first_step_ms'], 1)} ms"),
+        ("500 objects (2 + far clutter) vs 2 (`objects_500_ratio`)", fmt(d.get("objects_500_ratio"))),
+        ("200,000 streamed frames: RSS growth (`stream_rss_growth_mb`) / p99 over median",
+         f"{fmt(d.get('stream_rss_growth_mb'), 1)} MB / {fmt(d.get('stream_ms_p99_over_median'))} "
+         f"wall, {fmt(d.get('stream_cpu_ms_p99_over_median'))} CPU"),
+        ("16-cell sweep, 2 workers (`sweep_cells_per_min`)",
+         f"{fmt(d.get('sweep_cells_per_min'), 1)} cells/min ({fmt(sw.get('sweep_wall_s'), 1)} s; "
+         f"the 676-cell paper grid {fmt(sw.get('paper_grid_minutes'), 1)} min)"),
+        ("probe / evaluate (both probes + metrics)",
+         f"{fmt(d['probe']['probe_frames_per_s'], 0)} frames/s / "
+         f"{fmt(d['metrics']['evaluate_us_per_frame'], 0)} us per frame"),
+        (f"`adapt` on the {clip.stat().st_size / 1e6:.0f} MB long clip (CMU 13_10 x {LONG_CLIP[1]}), "
+         "peak RSS", f"{rss:.0f} MB"),
+    ]
+    table = ["| what | figure |", "| --- | --- |", *(f"| {a} | {b} |" for a, b in rows)]
+    return {"perf-table": "\n".join(table)}
+
+
 def write(blocks: dict[str, str], files: list[Path], check: bool) -> int:
     """Put each block into every file that has its markers; with ``check`` only compare."""
     changed = 0
@@ -192,7 +262,7 @@ def write(blocks: dict[str, str], files: list[Path], check: bool) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", choices=("studies", "corpus"))
+    ap.add_argument("what", choices=("studies", "corpus", "perf"))
     ap.add_argument("--out", default=str(REPO / "out" / "docs"), help="run folders (resumable)")
     ap.add_argument("--workers", default="2")
     ap.add_argument("--check", action="store_true", help="compare only; exit 1 if a block differs")
@@ -201,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if a.what == "studies":
         return write(study_blocks(out, a.workers), [REPO / "docs" / "STUDIES.md"], a.check)
+    if a.what == "perf":
+        return write(perf_blocks(out, a.workers), [REPO / "README.md"], a.check)
     return write(corpus_blocks(out, a.workers), [REPO / "README.md", REPO / "docs" / "CORPUS.md"],
                  a.check)
 
