@@ -96,20 +96,23 @@ def study_blocks(out: Path, workers: str) -> dict[str, str]:
     return blocks
 
 
+def _table(header: list[str], body: list[list[str]]) -> str:
+    """A markdown table: one header row, then ``body``'s rows."""
+    lines = [f"| {' | '.join(header)} |", f"|{' --- |' * len(header)}"]
+    return "\n".join(lines + [f"| {' | '.join(cells)} |" for cells in body])
+
+
 def _block_beta(rows: list[dict[str, Any]], *_: Any) -> str:
-    lines = ["| beta | heading error mean (deg) | heading error max (deg) |", "| --- | --- | --- |"]
-    for b, r in sorted(by(rows, "param_beta").items()):
-        lines.append(f"| {b:g} | {fmt(r.get('heading_error_mean_deg'), 1)} | "
-                     f"{fmt(r.get('heading_error_max_deg'), 1)} |")
-    return "\n".join(lines)
+    return _table(["beta", "heading error mean (deg)", "heading error max (deg)"],
+                  [[f"{b:g}", fmt(r.get("heading_error_mean_deg"), 1),
+                    fmt(r.get("heading_error_max_deg"), 1)]
+                   for b, r in sorted(by(rows, "param_beta").items())])
 
 
 def _block_delta(rows: list[dict[str, Any]], *_: Any) -> str:
-    lines = ["| delta_root (m) | onset distance mean (m) | approaches |", "| --- | --- | --- |"]
-    for d, r in sorted(by(rows, "param_delta_root").items()):
-        lines.append(f"| {d:g} | {fmt(r.get('root_onset_distance_m'))} | "
-                     f"{fmt(r.get('root_onset_count'), 0)} |")
-    return "\n".join(lines)
+    return _table(["delta_root (m)", "onset distance mean (m)", "approaches"],
+                  [[f"{d:g}", fmt(r.get("root_onset_distance_m")), fmt(r.get("root_onset_count"), 0)]
+                   for d, r in sorted(by(rows, "param_delta_root").items())])
 
 
 def _block_cp(rows: list[dict[str, Any]], *_: Any) -> str:
@@ -130,14 +133,12 @@ def _block_cp(rows: list[dict[str, Any]], *_: Any) -> str:
 
 
 def _block_size(rows: list[dict[str, Any]], *_: Any) -> str:
-    lines = ["| size | step length (m) | ratio to user | steps (user) | foot overlap (user) |",
-             "| --- | --- | --- | --- | --- |"]
-    for s, r in sorted(by(rows, "size").items()):
-        lines.append(f"| {100 * s:+.0f} % | {fmt(r.get('step_length_mean_m'), 3)} | "
-                     f"{fmt(r.get('step_length_ratio'))} | {fmt(r.get('steps'), 0)} "
-                     f"({fmt(r.get('user_steps'), 0)}) | {fmt(r.get('foot_overlap_frac'), 3)} "
-                     f"({fmt(r.get('user_foot_overlap_frac'), 3)}) |")
-    return "\n".join(lines)
+    return _table(["size", "step length (m)", "ratio to user", "steps (user)", "foot overlap (user)"],
+                  [[f"{100 * s:+.0f} %", fmt(r.get("step_length_mean_m"), 3),
+                    fmt(r.get("step_length_ratio")),
+                    f"{fmt(r.get('steps'), 0)} ({fmt(r.get('user_steps'), 0)})",
+                    f"{fmt(r.get('foot_overlap_frac'), 3)} ({fmt(r.get('user_foot_overlap_frac'), 3)})"]
+                   for s, r in sorted(by(rows, "size").items())])
 
 
 def _block_grid(rows: list[dict[str, Any]], *_: Any) -> str:
@@ -237,8 +238,7 @@ def perf_blocks(out: Path, _workers: str) -> dict[str, str]:
         (f"`adapt` on the {clip.stat().st_size / 1e6:.0f} MB long clip (CMU 13_10 x {LONG_CLIP[1]}), "
          "peak RSS", f"{rss:.0f} MB"),
     ]
-    table = ["| what | figure |", "| --- | --- |", *(f"| {a} | {b} |" for a, b in rows)]
-    return {"perf-table": "\n".join(table)}
+    return {"perf-table": _table(["what", "figure"], [list(r) for r in rows])}
 
 
 def write(blocks: dict[str, str], files: list[Path], check: bool) -> int:
