@@ -29,6 +29,10 @@ fix it at the root:
   is on), which makes the linearised problem strictly convex: a unique minimiser, continuous in
   the input, and the smallest change of the paper's pose that clears.
 
+Cost: the per-object work (which limbs cut, the hinges) runs in the culled kernels of
+``adapter.clearance_kernels`` when both rooms' furniture compiles; a frame where no limb cuts
+and no correction is carried costs one such call.
+
 Hysteresis on the pushing geoms is not needed (a hinge within ``CLEAR_WINDOW_M`` of its
 clearance is kept in the problem, active or not, so the set changes only where the hinge is
 zero).
@@ -40,6 +44,7 @@ import math
 
 import numpy as np
 
+from adapter.clearance_kernels import bone_points_into, cutting_mask, hinges_into, stack_rooms
 from adapter.config import AdapterConfig
 from adapter.kinematics import KinematicModel, fk_into
 from adapter.solver import (
@@ -82,11 +87,12 @@ class LimbClearance:
     Bone parent -> child on the path ball -> middle -> end effector of each limb gets points at
     t = i/n (i = 1..n, spacing <= its radius) riding on the parent joint; the clearance wanted
     is the bone radius plus the margin. Arrays: ``joint`` (K,), local ``offset`` (K, 3) m,
-    ``need`` (K,) m, ``limb`` (K,) in LIMB_NAMES order.
+    ``need`` (K,) m, ``limb`` (K,) in LIMB_NAMES order. ``compiled`` False keeps the numpy
+    loops over objects even where both rooms' furniture compiles (the reference of the kernels).
     """
 
     def __init__(self, cfg: AdapterConfig, km: KinematicModel, roles, joints: BodyJoints,
-                 remote: SceneDistances, local: SceneDistances) -> None:
+                 remote: SceneDistances, local: SceneDistances, compiled: bool = True) -> None:
         self.cfg, self.km, self.joints = cfg, km, joints
         self.remote, self.local = remote, local
         r = roles
@@ -126,11 +132,34 @@ class LimbClearance:
         self._lo, self._hi = aabbs[:, 0] - grow, aabbs[:, 1] + grow
         need_max = float(self.need.max()) if self.need.size else 0.0
         self._lo_cut, self._hi_cut = aabbs[:, 0] - need_max, aabbs[:, 1] + need_max
+        #: both rooms' furniture compiles (adapter.distances): the culled kernels of
+        #: adapter.clearance_kernels do the per-object work, else the numpy loops below
+        self._fast = (compiled and bool(remote.objects) and remote.geoms is not None
+                      and local.geoms is not None)
+        self._pint = np.stack([self.joint, self.limb], axis=1)
+        self._pdat = np.hstack([self.offset, self.need[:, None]])
+        self._pts = np.empty((self.joint.shape[0], 3))
+        if self._fast:
+            self._geoms = tuple(stack_rooms(remote.geoms, local.geoms))
+            self._bounds_cut = np.ascontiguousarray(np.stack([self._lo_cut, self._hi_cut], 1))
+            self._bounds = np.ascontiguousarray(np.stack([self._lo, self._hi], axis=1))
+            self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load (or compile) the kernels now, not in the first frame that needs them."""
+        J = self.km.n_joints
+        pos, Rw = np.zeros((J, 3)), np.tile(np.eye(3), (J, 1, 1))
+        cutting_mask(pos, Rw, pos, Rw, self._pint, self._pdat, self._bounds_cut, *self._geoms,
+                     self.cfg.refine_eps, np.zeros((4, 6)), self._pts)
+        hinges_into(self._pts, pos, Rw, self._pint, self._pdat, np.ones(4, dtype=np.bool_),
+                    CLEAR_WINDOW_M, self._bounds, *self._geoms, 1e-5)
 
     def _points(self, pos: np.ndarray, Rw: np.ndarray) -> np.ndarray:
-        """World positions (K, 3) of the bone sample points in the pose (pos, Rw)."""
-        J = self.joint
-        return pos[J] + np.einsum("kab,kb->ka", Rw[J], self.offset)
+        """World positions (K, 3) of the bone sample points in the pose (pos, Rw) (a new
+        array)."""
+        out = np.empty((self.joint.shape[0], 3))
+        bone_points_into(pos, Rw, self._pint, self._pdat, out)
+        return out
 
     def _hinges(self, ws: Workspace, pts: np.ndarray, limbs: np.ndarray | None, window: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
@@ -138,6 +167,11 @@ class LimbClearance:
         offset b, excess want - sd at pts), for points within their clearance plus ``window``
         of an object; ``limbs`` (bool (4,)) restricts them to those limbs. None if there are
         none. want = min(need, the user's own clearance at the same point)."""
+        if self._fast:
+            rows = hinges_into(pts, ws.pos_user, ws.Rw_user, self._pint, self._pdat,
+                               np.ones(4, dtype=np.bool_) if limbs is None else limbs, window,
+                               self._bounds, *self._geoms, 1e-5)
+            return rows if rows[0].shape[0] else None
         J, off, need = self.joint, self.offset, self.need
         near = np.all((pts[:, None, :] >= self._lo[None]) & (pts[:, None, :] <= self._hi[None]),
                       axis=2)
@@ -194,6 +228,17 @@ class LimbClearance:
         if not self.remote.objects:
             return False
         cfg = self.cfg
+        cap = cfg.limb_clearance_rate * dt if ws.clear_started else math.inf
+        ws.clear_started = True
+        if self._fast:
+            mask = cutting_mask(ws.pos, ws.Rw, ws.pos_user, ws.Rw_user, self._pint, self._pdat,
+                                self._bounds_cut, *self._geoms, cfg.refine_eps, ws.x_clear,
+                                self._pts)
+            if mask == 0:  # most frames: no limb cuts the furniture nor carries a correction
+                return False
+            cutting = (mask & (1 << np.arange(4))) != 0
+        else:
+            cutting = self._cutting(ws)
         self._Rl_start[:] = ws.Rl
         self._held[:] = ws.pos[self.joints.effectors][:, None, :]
         self._ankle_z[:] = self._held[:, 0, 2]
@@ -204,14 +249,13 @@ class LimbClearance:
         hold[2:] = np.maximum(hold[2:], np.clip((PLANTED_Z_M[1] - z)
                                                 / (PLANTED_Z_M[1] - PLANTED_Z_M[0]), 0.0, 1.0))
         sw[:, 0] = np.sqrt(cfg.lambda_o_limb + cfg.lambda_clearance * hold)
-        cap = cfg.limb_clearance_rate * dt if ws.clear_started else math.inf
-        ws.clear_started = True
         return self._pass(ws, root, self._Rl_start, np.zeros((4, 6)), self._held, sw, reg, tmp,
-                          flags, cap)
+                          flags, cap, cutting)
 
     def _cutting(self, ws: Workspace) -> np.ndarray:
         """Bool (4,): limbs whose bones in the pose ws.pos/Rw cut remote furniture by more than
-        refine_eps beyond the user's own clearance (signed distances only, no normals)."""
+        refine_eps beyond the user's own clearance (signed distances only, no normals); the
+        numpy loops over objects (``cutting_mask`` where the furniture compiles)."""
         out = np.zeros(4, dtype=np.bool_)
         J, off, need = self.joint, self.offset, self.need
         pts = self._points(ws.pos, ws.Rw)
@@ -260,19 +304,19 @@ class LimbClearance:
 
     def _pass(self, ws: Workspace, root: np.ndarray, base: np.ndarray, x_L: np.ndarray,
               targets: np.ndarray, sw: np.ndarray, reg: float, tmp: float,
-              flags: list[str] | None, cap: float) -> bool:
+              flags: list[str] | None, cap: float, cutting: np.ndarray) -> bool:
         """One clearance pass: limb k's two joints at base[j] exp(x_L[k] + c[k]).
 
         ws.x_clear (4, 6) is the correction c of the previous frame. A limb whose bones cut
-        the furniture at x_L, or that still carries a correction, is re-solved from
-        x_L + c_prev with its point terms ``targets`` (4, 2, 3) / ``sw`` (4, 2), the hinges
-        linearised at that pose (continuation) and the pull lambda_clearance_ref toward x_L
-        (the temporal term, if on, toward x_L + c_prev). The new correction moves toward the
-        solution's by at most ``cap`` (m) at any bone point (so no joint moves more than that
-        beyond the uncorrected pose's own motion). The pose goes to ws.Rl.
+        the furniture at x_L (``cutting`` (4,) bool, ``_cutting``), or that still carries a
+        correction, is re-solved from x_L + c_prev with its point terms ``targets`` (4, 2, 3)
+        / ``sw`` (4, 2), the hinges linearised at that pose (continuation) and the pull
+        lambda_clearance_ref toward x_L (the temporal term, if on, toward x_L + c_prev). The
+        new correction moves toward the solution's by at most ``cap`` (m) at any bone point
+        (so no joint moves more than that beyond the uncorrected pose's own motion). The pose
+        goes to ws.Rl.
         """
         cfg = self.cfg
-        cutting = self._cutting(ws)
         carry = np.any(ws.x_clear != 0.0, axis=1)
         limbs = cutting | carry
         if not limbs.any():

@@ -98,3 +98,51 @@ def test_clearance_rate_limits_a_sudden_cut(skel) -> None:
     assert d[61] > 0.03 and d[-1] < 0.005  # ramped in, not snapped
     with pytest.raises(Exception, match="limb_clearance_rate"):
         AdapterConfig(limb_clearance_rate=0.0)
+
+
+def _compiled_and_numpy(pair, motion: Motion, cfg: AdapterConfig | None = None
+                        ) -> tuple[Motion, Motion, int]:
+    """The clip adapted with the clearance's compiled, culled kernels and with its numpy loops
+    over objects (``LimbClearance(compiled=False)``, the implementation before the kernels);
+    the number of frames where the clearance found a limb cutting the furniture."""
+    from adapter.clearance import LimbClearance
+
+    roles = roles_for(motion.skeleton)
+    ad = Adapter(pair, motion.skeleton, roles, cfg)
+    assert ad.clearance._fast  # both rooms' furniture compiles
+    fast, diags = ad.run(motion, return_diagnostics=True)
+    ad.clearance = LimbClearance(ad.config, ad.km, roles, ad.joints, ad.remote_scene,
+                                 ad.local_scene, compiled=False)
+    assert not ad.clearance._fast
+    ref = ad.run(motion)
+    cutting = sum(any(f.startswith("clear_") for f in d.flags) for d in diags)
+    return fast, ref, cutting
+
+
+def test_compiled_clearance_equals_the_numpy_loops_on_generated_clips(skel) -> None:
+    """The office interaction clip around its two clearance episodes (a foot over chair_1, the
+    frames 1565-1586 and 2081-2088) and the thigh-over-a-box-edge sweep: the same poses within
+    1e-9 m (float reordering only)."""
+    from bench.pipeline import default_clip
+
+    clip, office = default_clip()
+    sweep, box = edge_sweep(skel, 0.05)
+    for pair, motion, cfg, episodes in (
+            (office, clip.motion.slice(1540, 1620), None, 20),
+            (office, clip.motion.slice(2060, 2110), None, 6),
+            (box, sweep, AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)}), 100)):
+        fast, ref, cutting = _compiled_and_numpy(pair, motion, cfg)
+        assert cutting >= episodes  # the clearance was at work
+        np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-9)
+
+
+def test_compiled_clearance_equals_the_numpy_loops_on_a_cmu_clip(cmu_dir) -> None:
+    """05_01 through the corridor pair, the frames where its arms swing past the cabinets
+    (the clearance cuts in from frame 246 to 317): the same poses within 1e-9 m."""
+    from bench.pipeline import load_pair_arg, prepare_clip
+
+    pair = load_pair_arg("corridor")
+    motion = prepare_clip(cmu_dir / "05_01.bvh", pair).motion.slice(220, 340)
+    fast, ref, cutting = _compiled_and_numpy(pair, motion)
+    assert cutting >= 40
+    np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-9)
