@@ -59,6 +59,11 @@ from adapter.motion.units import (
     measure_body,
 )
 
+#: rows decoded at a time (bounds the rotation temporaries of a long clip, ~0.5 KB/row/joint)
+DECODE_BLOCK_ROWS = 4096
+#: largest block of value rows allocated at once (the rest grows block by block)
+VALUE_BLOCK_MAX_ROWS = 1 << 16
+
 #: y-up file -> world axes (the matrix every y-up BVH uses; see adapter.motion.axes).
 C_FILE_TO_WORLD = Y_UP_TO_Z_UP
 
@@ -256,6 +261,40 @@ class _Reader:
                        tuple(self.mot.nan_frames), self.up, self.stature * self.scale, folded,
                        tuple(notes), layout)
 
+    def values(self) -> np.ndarray:
+        """Every value row (F, n_channels), file units and axes, parsed into preallocated blocks
+        (no list of per-row arrays): the header's frame count sizes them, capped at
+        ``VALUE_BLOCK_MAX_ROWS`` rows a block so a lying header cannot reserve gigabytes."""
+        n_ch = self.ch.n_channels
+        blocks: list[np.ndarray] = []
+        block, k, done = np.empty((0, n_ch)), 0, 0
+        for v in self.rows():
+            if k == len(block):
+                if k:
+                    blocks.append(block)
+                    done += k
+                block = np.empty((max(1, min(self.mot.n_frames - done, VALUE_BLOCK_MAX_ROWS)),
+                                  n_ch))
+                k = 0
+            block[k] = v
+            k += 1
+        blocks.append(block[:k])
+        return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+
+    def decode_all(self, values: np.ndarray, block: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`decode` of every row, ``block`` rows at a time (default ``DECODE_BLOCK_ROWS``)
+        into the final (F, 3) and (F, J_kept, 4) arrays: the per-frame arithmetic of one call,
+        so the same values, without the (F, J, 3, 3) temporaries of a whole long clip at once."""
+        block = block or DECODE_BLOCK_ROWS
+        F = values.shape[0]
+        if F <= block:
+            return self.decode(values)
+        root = np.empty((F, 3))
+        q = np.empty((F, len(self.kept), 4))
+        for s in range(0, F, block):
+            root[s:s + block], q[s:s + block] = self.decode(values[s:s + block])
+        return root, q
+
     def rows(self) -> Iterator[np.ndarray]:
         """Every value row: the buffered first frames, then the rest of the file."""
         yield from self.buffer
@@ -305,8 +344,8 @@ def read_bvh(path: str | Path, scale: float | None = None, allow_nan: bool = Fal
     path = str(path)
     with _open(path) as f:
         r = _Reader(f, path, scale, up, height, allow_nan, role_names)
-        values = np.vstack(list(r.rows()))
-    root, q = r.decode(values)
+        values = r.values()
+    root, q = r.decode_all(values)
     return BVHMotion(r.skeleton, r.fps, root, q, path, info=r.info(values, r.drift(values)))
 
 

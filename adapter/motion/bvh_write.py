@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,9 @@ from adapter.motion.rotations import mat_to_euler_deg, quat_mul, quat_to_mat
 from adapter.motion.skeleton import Motion, Skeleton
 
 CM = 0.01  # default metres per unit of a written file without a layout
+#: motion rows converted and formatted at a time: a long clip is written in bounded memory
+#: (the text of one block, not of the whole file); the bytes do not depend on it
+WRITE_BLOCK_ROWS = 4096
 
 
 def _check_order(order: str, name: str) -> str:
@@ -36,12 +40,14 @@ def _check_order(order: str, name: str) -> str:
     return o
 
 
-def _atomic_write(path: str, text: str) -> None:
+def _atomic_write(path: str, chunks: Iterable[str]) -> None:
+    """Write the text ``chunks`` to ``path`` through a temp file renamed at the end."""
     p = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
+            for text in chunks:
+                f.write(text)
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -59,13 +65,15 @@ def _euler_block(q_file: np.ndarray, orders: list[str]) -> np.ndarray:
 
 
 def write_bvh(motion: Motion, path: str | Path, scale: float | None = None,
-              layout: BVHLayout | None = None) -> None:
+              layout: BVHLayout | None = None, block: int = WRITE_BLOCK_ROWS) -> None:
     """Write ``motion`` as BVH (see the module docstring).
 
     ``layout`` (default: the one of a motion read from a BVH, when its joint names match) keeps
     the input's layout; ``scale`` (metres per file unit) different from the layout's, or a motion
-    without one, gives the plain y-up file (default centimetres).
+    without one, gives the plain y-up file (default centimetres). The motion rows are converted
+    and written ``block`` at a time (the same bytes for any block size).
     """
+    block = max(1, int(block))
     path = str(path)
     if not (np.isfinite(motion.root_pos).all() and np.isfinite(motion.rotations).all()):
         raise BVHError(f"{path}: motion {motion.source!r} has non-finite values, not written")
@@ -81,12 +89,12 @@ def write_bvh(motion: Motion, path: str | Path, scale: float | None = None,
         if names != motion.skeleton.names:
             raise BVHError(f"{path}: the motion's joints ({len(motion.skeleton.names)}) are not "
                            f"the layout's ({len(names)}); write without a layout")
-        _atomic_write(path, _text_like(motion, layout))
+        _atomic_write(path, _text_like(motion, layout, block))
         return
     scale = CM if scale is None else scale
     if not (math.isfinite(scale) and scale > 0):
         raise BVHError(f"{path}: scale must be > 0 metres per unit, got {scale}")
-    _atomic_write(path, _text_plain(motion, scale))
+    _atomic_write(path, _text_plain(motion, scale, block))
 
 
 # ---- the input's layout ------------------------------------------------------------------------
@@ -120,23 +128,26 @@ def _hierarchy_like(layout: BVHLayout) -> list[str]:
     return out
 
 
-def _text_like(motion: Motion, layout: BVHLayout) -> str:
+def _text_like(motion: Motion, layout: BVHLayout, block: int) -> Iterator[str]:
+    """The file's text in chunks: the header, then ``block`` motion rows at a time."""
     ch = Channels(layout.joints)
     C, s = file_to_world(layout.up), layout.scale
     F, F_in = len(motion), layout.values.shape[0]
-    rows = layout.values[np.minimum(np.arange(F), F_in - 1)].copy()
-    rows = np.where(np.isfinite(rows), rows, 0.0)
-    q_file = rotate_quat_axes(motion.rotations, C.T)  # world -> file local rotations
-    kept = list(layout.kept)
-    _set_rotations(ch, rows, kept[1:], q_file[:, 1:])
-    _set_root(ch, rows, list(layout.chain), motion.root_pos @ C / s, q_file[:, 0])
     fps_in = 1.0 / layout.frame_time
     ft = layout.frame_time if abs(motion.fps - fps_in) < 1e-6 * fps_in else 1.0 / motion.fps
     out = _hierarchy_like(layout)
     out += ["MOTION", f"Frames: {F}", f"Frame Time: {ft:.9g}"]
-    fmt = " ".join(["%.9g"] * rows.shape[1])
-    out += [fmt % tuple(r) for r in rows + 0.0]
-    return "\n".join(out) + "\n"
+    yield "\n".join(out) + "\n"
+    fmt = " ".join(["%.9g"] * layout.values.shape[1]) + "\n"
+    kept, chain = list(layout.kept), list(layout.chain)
+    for a in range(0, F, block):
+        b = min(a + block, F)
+        rows = layout.values[np.minimum(np.arange(a, b), F_in - 1)].copy()
+        rows = np.where(np.isfinite(rows), rows, 0.0)
+        q_file = rotate_quat_axes(motion.rotations[a:b], C.T)  # world -> file local rotations
+        _set_rotations(ch, rows, kept[1:], q_file[:, 1:])
+        _set_root(ch, rows, chain, motion.root_pos[a:b] @ C / s, q_file[:, 0])
+        yield "".join([fmt % tuple(r) for r in rows + 0.0])
 
 
 def _set_rotations(ch: Channels, rows: np.ndarray, joints: list[int], q: np.ndarray) -> None:
@@ -211,7 +222,8 @@ def _dfs_order(skel: Skeleton) -> list[int]:
     return order
 
 
-def _text_plain(motion: Motion, scale: float) -> str:
+def _text_plain(motion: Motion, scale: float, block: int) -> Iterator[str]:
+    """The plain y-up file's text in chunks: the header, then ``block`` motion rows at a time."""
     skel = motion.skeleton
     orders = [_check_order(o, n) for o, n in zip(skel.rotation_orders, skel.names, strict=True)]
     to_file = Y_UP_TO_Z_UP.T / scale  # world metres -> file units
@@ -249,11 +261,12 @@ def _text_plain(motion: Motion, scale: float) -> str:
         open_.append(j)
     close_to(-1)
     F = len(motion)
-    q_file = rotate_quat_axes(motion.rotations, Y_UP_TO_Z_UP.T)
-    angles = _euler_block(q_file, orders)
-    cols = [motion.root_pos @ to_file.T] + [angles[:, j] for j in order]
-    block = np.concatenate(cols, axis=1) + 0.0
     out += ["MOTION", f"Frames: {F}", f"Frame Time: {1.0 / motion.fps:.9g}"]
-    fmt = " ".join(["%.9g"] * block.shape[1])
-    out += [fmt % tuple(row) for row in block]
-    return "\n".join(out) + "\n"
+    yield "\n".join(out) + "\n"
+    fmt = " ".join(["%.9g"] * (3 + 3 * skel.n_joints)) + "\n"
+    for a in range(0, F, block):
+        q_file = rotate_quat_axes(motion.rotations[a:a + block], Y_UP_TO_Z_UP.T)
+        angles = _euler_block(q_file, orders)
+        cols = [motion.root_pos[a:a + block] @ to_file.T] + [angles[:, j] for j in order]
+        rows = np.concatenate(cols, axis=1) + 0.0
+        yield "".join([fmt % tuple(row) for row in rows])

@@ -105,6 +105,10 @@ class Frame(NamedTuple):
     rotations: np.ndarray
 
 
+#: frames per FK block of :meth:`Motion.positions` (bounds its temporaries, ~0.2 KB/frame/joint)
+POSITIONS_BLOCK_FRAMES = 4096
+
+
 @dataclass(eq=False)
 class Motion:
     """A clip: ``root_pos`` (F, 3) metres and ``rotations`` (F, J, 4) local wxyz quaternions."""
@@ -158,8 +162,16 @@ class Motion:
         return self.slice(n)
 
     def positions(self) -> np.ndarray:
-        """World joint positions (F, J, 3), metres."""
-        return fk(self.skeleton, self.root_pos, self.rotations)[0]
+        """World joint positions (F, J, 3), metres; FK ``POSITIONS_BLOCK_FRAMES`` frames at a
+        time (a long clip's (F, J, 3, 3) rotation temporaries are never all held; each frame's
+        arithmetic is the same, so are the values)."""
+        F, B = len(self), POSITIONS_BLOCK_FRAMES
+        if F <= B:
+            return fk(self.skeleton, self.root_pos, self.rotations)[0]
+        out = np.empty((F, self.skeleton.n_joints, 3))
+        for s in range(0, F, B):
+            out[s:s + B] = fk(self.skeleton, self.root_pos[s:s + B], self.rotations[s:s + B])[0]
+        return out
 
 
 def fk(skeleton: Skeleton, root_pos: np.ndarray, rotations: np.ndarray

@@ -49,9 +49,16 @@ class RootResidual:
                 "root_torque_median": float(np.median(t))}
 
 
+#: frames whose qpos and velocities are held at a time (a long clip in bounded memory)
+BLOCK_FRAMES = 4096
+
+
 def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
-                  mu: float = 0.8) -> RootResidual:
-    """Root residual of ``motion`` in the probe's scene (see the module docstring)."""
+                  mu: float = 0.8, block: int = BLOCK_FRAMES) -> RootResidual:
+    """Root residual of ``motion`` in the probe's scene (see the module docstring).
+
+    Frames are taken ``block`` at a time (with one frame of overlap each side for the central
+    differences): the same per-frame arithmetic, the same numbers for any block size."""
 
     a = probe.avatar
     m_free = copy.copy(probe.model)  # inverse dynamics without contacts
@@ -59,33 +66,36 @@ def root_residual(probe: Probe, motion: Motion, contact_tol: float = 0.01,
     d_free = mujoco.MjData(m_free)
     m, d = probe.model, probe.data
     F, dt = len(motion), 1.0 / motion.fps
-    Q = a.qpos_of(motion.root_pos, motion.rotations)
-    qpos = np.tile(d_free.qpos, (F, 1))
-    qpos[:, a.qpos_adr:a.qpos_adr + Q.shape[1]] = Q
-    vhalf = np.zeros((max(F - 1, 0), m.nv))  # velocity between frames t and t+1
-    for t in range(F - 1):
-        mujoco.mj_differentiatePos(m, vhalf[t], dt, qpos[t], qpos[t + 1])
     root_body = int(a.body_ids[0])
     root_dof = int(m.jnt_dofadr[m.body_jntadr[root_body]])
     mass = float(m.body_mass[a.body_ids].sum())
     contacts = GeometricContacts(probe.exact_depth, a.floor_z)
     g0, g1 = int(a.geom_ids[0]), int(a.geom_ids[-1]) + 1  # contiguous (checked by the probe)
     force, torque = np.zeros(F), np.zeros(F)
-    for t in range(1, F - 1):
-        d_free.qpos[:] = qpos[t]
-        d_free.qvel[:] = 0.5 * (vhalf[t - 1] + vhalf[t])
-        d_free.qacc[:] = (vhalf[t] - vhalf[t - 1]) / dt
-        mujoco.mj_inverse(m_free, d_free)
-        r = d_free.qfrc_inverse[root_dof:root_dof + 6]
-        R = d_free.xmat[root_body].reshape(3, 3)
-        wrench = np.concatenate([r[:3], R @ r[3:]])  # rotational dofs are in the body frame
-        d.qpos[:] = qpos[t]
-        mujoco.mj_kinematics(m, d)
-        pts, nrm = contacts.contacts(d.geom_xpos[g0:g1], d.geom_xmat[g0:g1], contact_tol)
-        A = pyramid_columns(pts, nrm, d.xpos[root_body], mu)
-        if A.shape[1]:
-            f, _ = nnls(A, wrench)
-            wrench = wrench - A @ f
-        force[t] = np.linalg.norm(wrench[:3]) / mass
-        torque[t] = np.linalg.norm(wrench[3:]) / mass
+    block = max(1, int(block))
+    for s in range(1, F - 1, block):
+        e = min(s + block, F - 1)  # frames s..e-1, with neighbours s-1 and e
+        Q = a.qpos_of(motion.root_pos[s - 1:e + 1], motion.rotations[s - 1:e + 1])
+        qpos = np.tile(d_free.qpos, (len(Q), 1))
+        qpos[:, a.qpos_adr:a.qpos_adr + Q.shape[1]] = Q
+        vhalf = np.zeros((len(Q) - 1, m.nv))  # velocity between frames t and t+1
+        for t in range(len(Q) - 1):
+            mujoco.mj_differentiatePos(m, vhalf[t], dt, qpos[t], qpos[t + 1])
+        for t in range(1, len(Q) - 1):
+            d_free.qpos[:] = qpos[t]
+            d_free.qvel[:] = 0.5 * (vhalf[t - 1] + vhalf[t])
+            d_free.qacc[:] = (vhalf[t] - vhalf[t - 1]) / dt
+            mujoco.mj_inverse(m_free, d_free)
+            r = d_free.qfrc_inverse[root_dof:root_dof + 6]
+            R = d_free.xmat[root_body].reshape(3, 3)
+            wrench = np.concatenate([r[:3], R @ r[3:]])  # rotational dofs are in the body frame
+            d.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, d)
+            pts, nrm = contacts.contacts(d.geom_xpos[g0:g1], d.geom_xmat[g0:g1], contact_tol)
+            A = pyramid_columns(pts, nrm, d.xpos[root_body], mu)
+            if A.shape[1]:
+                f, _ = nnls(A, wrench)
+                wrench = wrench - A @ f
+            force[s + t - 1] = np.linalg.norm(wrench[:3]) / mass
+            torque[s + t - 1] = np.linalg.norm(wrench[3:]) / mass
     return RootResidual(force, torque, mass)
