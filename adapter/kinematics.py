@@ -169,6 +169,7 @@ class KinematicModel:
                 a = int(self.parents[a])
         self.ancestor = anc
         self.chain = Chain(self.parents, self.offsets, anc)
+        self.chain_t = tuple(self.chain)  # as compiled callers take it (a plain tuple)
         # Rest-pose world positions (identity rotations): for tips and limb lengths.
         self.rest_pos = np.zeros((J, 3))
         for j in range(1, J):

@@ -21,6 +21,9 @@ Inputs are grouped as NamedTuples of arrays (as mink's ``Objective``/``Constrain
 compiles attribute access on them): the skeleton (``Chain``), what a stage varies
 (``Unknowns``), its term groups (``PointTerms``, ``ReachTerms``, ``ClearanceTerms``,
 ``Regularisation``), the LM settings (``LMSettings``) and the output buffers (``PoseBuffers``).
+The evaluation of the terms at x (pose, residuals, Jacobian) is adapter.residuals; the normal
+equations and the damped step are written out as loops (BLAS/LAPACK calls cost more than
+these 3-9 unknowns). Compiled callers (adapter.stages) call ``solve_lm`` with plain tuples.
 """
 
 from __future__ import annotations
@@ -30,11 +33,20 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from adapter.kinematics import Chain, expmap_into, fk_into, right_jacobian_into
+from adapter.kinematics import Chain
+from adapter.residuals import (
+    Scratch,
+    copy_flat,
+    jacobian,
+    moved_joints,
+    pose_at,
+    residuals,
+    start_pose,
+)
 
 __all__ = ["Chain", "ClearanceTerms", "LMSettings", "LimbTerms", "PointTerms", "PoseBuffers",
-           "ReachTerms", "Regularisation", "Unknowns", "solve_limbs",
-           "solve_stage", "solve_stage_clear"]
+           "ReachTerms", "Regularisation", "Unknowns", "no_clearance", "solve_limbs",
+           "solve_lm", "solve_stage", "solve_stage_clear"]
 
 
 class Unknowns(NamedTuple):
@@ -107,140 +119,6 @@ class PoseBuffers(NamedTuple):
     info: np.ndarray  # (3,) iterations, energy at x = 0, energy at the solution
 
 
-@njit(cache=True, inline="always")
-def _w_cross(w0, w1, w2, p, o):
-    """w x (p - o): velocity of point ``p`` for a unit rotation rate ``w`` about joint ``o``."""
-    d0, d1, d2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
-    return w1 * d2 - w2 * d1, w2 * d0 - w0 * d2, w0 * d1 - w1 * d0
-
-
-@njit(cache=True)
-def _evaluate(x, want_jac, chain, unk, pts, rch, clr, reg, out, r, Jm):
-    """Apply x to the stage's start pose, run FK, fill residuals r and (optionally) Jacobian Jm."""
-    anc = chain.ancestor
-    Rl0, var_joints, use_trans = unk.Rl0, unk.joints, unk.use_trans
-    Rl, pos, Rw = out.Rl, out.pos, out.Rw
-    nt = 3 if use_trans else 0
-    n = x.shape[0]
-    root = np.empty(3)
-    for a in range(3):
-        root[a] = unk.root0[a] + (x[a] if use_trans else 0.0)
-    Rl[:, :, :] = Rl0
-    E = np.empty((3, 3))
-    for k in range(var_joints.shape[0]):
-        j = var_joints[k]
-        expmap_into(x[nt + 3 * k], x[nt + 3 * k + 1], x[nt + 3 * k + 2], E)
-        for a in range(3):
-            for b in range(3):
-                Rl[j, a, b] = (Rl0[j, a, 0] * E[0, b] + Rl0[j, a, 1] * E[1, b]
-                               + Rl0[j, a, 2] * E[2, b])
-    fk_into(chain.parents, chain.offsets, root, Rl, pos, Rw)
-    n_pt = pts.joint.shape[0]
-    n_rc = rch.base.shape[0]
-    row = 0
-    for i in range(n_pt):
-        e = pts.joint[i]
-        for a in range(3):
-            r[row + a] = pts.sw[i] * (pos[e, a] - pts.target[i, a])
-        row += 3
-    bhat = np.zeros((n_rc, 3))
-    active = np.zeros(n_rc, dtype=np.bool_)
-    for i in range(n_rc):
-        b = rch.base[i]
-        d2 = 0.0
-        for a in range(3):
-            bhat[i, a] = rch.target[i, a] - pos[b, a]
-            d2 += bhat[i, a] ** 2
-        d = np.sqrt(d2)
-        if d > rch.length[i] and rch.sw[i] > 0:
-            active[i] = True
-            r[row] = rch.sw[i] * (d - rch.length[i])
-            for a in range(3):
-                bhat[i, a] /= d
-        else:
-            r[row] = 0.0
-        row += 1
-    n_cl = clr.joint.shape[0]
-    cl_p = np.empty((n_cl, 3))
-    cl_act = np.zeros(n_cl, dtype=np.bool_)
-    for i in range(n_cl):
-        j = clr.joint[i]
-        s = 0.0
-        for a in range(3):
-            cl_p[i, a] = (pos[j, a] + Rw[j, a, 0] * clr.offset[i, 0]
-                          + Rw[j, a, 1] * clr.offset[i, 1] + Rw[j, a, 2] * clr.offset[i, 2])
-            s += clr.normal[i, a] * cl_p[i, a]
-        if clr.b[i] - s > 0.0 and clr.sw[i] > 0:
-            cl_act[i] = True
-            r[row] = clr.sw[i] * (clr.b[i] - s)
-        else:
-            r[row] = 0.0
-        row += 1
-    for k in range(n):
-        r[row + k] = reg.pose_sw * x[k] if k >= nt else 0.0
-    row += n
-    for k in range(n):
-        r[row + k] = reg.temporal_sw * (x[k] - reg.x_prev[k])
-    if not want_jac:
-        return
-    Jm[:, :] = 0.0
-    # translation columns: every point moves with u
-    if use_trans:
-        row = 0
-        for i in range(n_pt):
-            for a in range(3):
-                Jm[row + a, a] = pts.sw[i]
-            row += 3
-        for i in range(n_rc):
-            if active[i]:
-                for a in range(3):
-                    Jm[row, a] = -rch.sw[i] * bhat[i, a]
-            row += 1
-        for i in range(n_cl):
-            if cl_act[i]:
-                for a in range(3):
-                    Jm[row, a] = -clr.sw[i] * clr.normal[i, a]
-            row += 1
-    Jr = np.empty((3, 3))
-    for k in range(var_joints.shape[0]):
-        j = var_joints[k]
-        right_jacobian_into(x[nt + 3 * k], x[nt + 3 * k + 1], x[nt + 3 * k + 2], Jr)
-        for c in range(3):
-            col = nt + 3 * k + c
-            w0 = Rw[j, 0, 0] * Jr[0, c] + Rw[j, 0, 1] * Jr[1, c] + Rw[j, 0, 2] * Jr[2, c]
-            w1 = Rw[j, 1, 0] * Jr[0, c] + Rw[j, 1, 1] * Jr[1, c] + Rw[j, 1, 2] * Jr[2, c]
-            w2 = Rw[j, 2, 0] * Jr[0, c] + Rw[j, 2, 1] * Jr[1, c] + Rw[j, 2, 2] * Jr[2, c]
-            row = 0
-            for i in range(n_pt):
-                e = pts.joint[i]
-                if anc[j, e]:
-                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[e], pos[j])
-                    Jm[row, col] = pts.sw[i] * c0
-                    Jm[row + 1, col] = pts.sw[i] * c1
-                    Jm[row + 2, col] = pts.sw[i] * c2
-                row += 3
-            for i in range(n_rc):
-                b = rch.base[i]
-                if active[i] and anc[j, b]:
-                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[b], pos[j])
-                    g = bhat[i, 0] * c0 + bhat[i, 1] * c1 + bhat[i, 2] * c2
-                    Jm[row, col] = -rch.sw[i] * g
-                row += 1
-            for i in range(n_cl):
-                jp = clr.joint[i]
-                if cl_act[i] and anc[j, jp]:
-                    c0, c1, c2 = _w_cross(w0, w1, w2, cl_p[i], pos[j])
-                    g = clr.normal[i, 0] * c0 + clr.normal[i, 1] * c1 + clr.normal[i, 2] * c2
-                    Jm[row, col] = -clr.sw[i] * g
-                row += 1
-    row = 3 * n_pt + n_rc + n_cl
-    for k in range(nt, n):
-        Jm[row + k, k] = reg.pose_sw
-    row += n
-    for k in range(n):
-        Jm[row + k, k] = reg.temporal_sw
-
-
 def solve_stage(chain: Chain, unk: Unknowns, pts: PointTerms, rch: ReachTerms,
                 reg: Regularisation, lm: LMSettings, x: np.ndarray, out: PoseBuffers) -> None:
     """Minimise the stage energy over x (in/out: warm start -> solution) with LM.
@@ -248,7 +126,7 @@ def solve_stage(chain: Chain, unk: Unknowns, pts: PointTerms, rch: ReachTerms,
     On return out.Rl/pos/Rw hold the solved pose and out.info = (iterations, energy at x = 0,
     energy at the solution). The warm start is used only if its energy is below that of x = 0.
     """
-    _solve(tuple(chain), tuple(unk), tuple(pts), tuple(rch), _NO_CLEARANCE, tuple(reg),
+    solve_lm(tuple(chain), tuple(unk), tuple(pts), tuple(rch), _NO_CLEARANCE, tuple(reg),
            tuple(lm), x, tuple(out))
 
 
@@ -260,7 +138,7 @@ def solve_stage_clear(chain: Chain, unk: Unknowns, pts: PointTerms, rch: ReachTe
     (n_i, b_i) is a half-space, the signed-distance field linearised at the current pose with
     the wanted clearance folded into b_i. Same LM, same info as ``solve_stage``.
     """
-    _solve(tuple(chain), tuple(unk), tuple(pts), tuple(rch), tuple(clr), tuple(reg), tuple(lm),
+    solve_lm(tuple(chain), tuple(unk), tuple(pts), tuple(rch), tuple(clr), tuple(reg), tuple(lm),
            x, tuple(out))
 
 
@@ -279,6 +157,11 @@ def solve_limbs(chain: Chain, root: np.ndarray, limbs: LimbTerms, pose_sw: float
                  Rl_b, tuple(out), info)
 
 
+#: rad or m: the LM stops when a trial step is smaller than this in every component (a larger
+#: mu only shrinks it; without this a converged warm start tried ~14 ever smaller steps that
+#: rounding rejects, most of the limb stage's time)
+STEP_TOL = 1e-12
+
 # The compiled kernels take the groups as plain tuples and name them again inside: numba types
 # a NamedTuple argument in Python on every call (measured ~3x the dispatch of the same arrays
 # as a plain tuple, more than a small stage's work), a plain tuple in its C fast path.
@@ -287,18 +170,79 @@ _NO_CLEARANCE = (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3))
 
 
 @njit(cache=True)
-def _solve(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
-    """The LM loop of ``solve_stage_clear`` on the term groups (tuples or NamedTuples)."""
+def no_clearance():
+    """An empty ClearanceTerms group as a plain tuple (for compiled callers of solve_lm)."""
+    e_v = np.zeros(0)
+    return (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)), e_v, e_v)
+
+
+@njit(cache=True)
+def _normal_equations(Jc, rc, H, g):
+    """H = Jc^T Jc (n, n) and g = Jc^T rc (n,) by loops (BLAS costs more than the work here)."""
+    m, n = Jc.shape
+    for i in range(n):
+        s = 0.0
+        for k in range(m):
+            s += Jc[k, i] * rc[k]
+        g[i] = s
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(m):
+                s += Jc[k, i] * Jc[k, j]
+            H[i, j] = s
+            H[j, i] = s
+
+
+@njit(cache=True)
+def _damped_step(H, g, mu, L, dx):
+    """dx = -(H + mu I)^-1 g by Cholesky (L (n, n) scratch); False if not positive definite."""
+    n = g.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            s = H[i, j] + (mu if i == j else 0.0)
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return False
+                L[i, i] = np.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    for i in range(n):  # L y = -g
+        s = -g[i]
+        for k in range(i):
+            s -= L[i, k] * dx[k]
+        dx[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):  # L^T dx = y
+        s = dx[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * dx[k]
+        dx[i] = s / L[i, i]
+    return True
+
+
+@njit(cache=True)
+def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
+    """The LM loop of ``solve_stage_clear`` on the term groups as plain tuples in the order of
+    the NamedTuples' fields (or the NamedTuples): for compiled callers (adapter.stages).
+
+    A trial step costs its residuals only; the Jacobian is computed where a step is accepted.
+    """
     chain, unk, pts, rch = Chain(*chain_t), Unknowns(*unk_t), PointTerms(*pts_t), ReachTerms(*rch_t)
     clr, reg, lm, out = (ClearanceTerms(*clr_t), Regularisation(*reg_t), LMSettings(*lm_t),
                          PoseBuffers(*out_t))
     n = x.shape[0]
-    m = 3 * pts.joint.shape[0] + rch.base.shape[0] + clr.joint.shape[0] + 2 * n
+    n_rc, n_cl = rch.base.shape[0], clr.joint.shape[0]
+    m = 3 * pts.joint.shape[0] + n_rc + n_cl + 2 * n
+    sc = Scratch(np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.zeros((n_rc, 3)),
+                  np.zeros(n_rc, dtype=np.bool_), np.empty((n_cl, 3)),
+                  np.zeros(n_cl, dtype=np.bool_), moved_joints(chain.ancestor, unk.joints))
     r = np.empty(m)
     Jm = np.empty((m, n))
     zero = np.zeros(n)
-    _evaluate(zero, True, chain, unk, pts, rch, clr, reg, out, r, Jm)
-    e0 = np.dot(r, r)
+    start_pose(chain, unk, out)
+    e0 = residuals(zero, chain, unk, pts, rch, clr, reg, out, r, sc)
+    jacobian(zero, chain, unk, pts, rch, clr, reg, out, Jm, sc)
     cur = zero.copy()
     cost = e0
     Jc = Jm.copy()
@@ -308,20 +252,20 @@ def _solve(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
         if x[k] != 0.0:
             warm = True
     if warm:
-        _evaluate(x, True, chain, unk, pts, rch, clr, reg, out, r, Jm)
-        ew = np.dot(r, r)
+        ew = residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc)
         if ew < cost:
+            jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc)
             cur[:] = x
             cost = ew
-            Jc[:, :] = Jm
+            copy_flat(Jc, Jm)
             rc[:] = r
     mu = -1.0
     it = 0
     trial = np.empty(n)
+    H, g, L, dx = np.empty((n, n)), np.empty(n), np.empty((n, n)), np.empty(n)
     tol = lm.tol
     while it < lm.max_iter and cost > 0.0:
-        H = Jc.T @ Jc
-        g = Jc.T @ rc
+        _normal_equations(Jc, rc, H, g)
         gmax = 0.0
         hmax = 0.0
         for k in range(n):
@@ -333,20 +277,22 @@ def _solve(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
             mu = 1e-4 * hmax + 1e-12
         accepted = False
         while mu < 1e10 * (hmax + 1e-12):
-            A = H.copy()
-            for k in range(n):
-                A[k, k] += mu
-            dx = np.linalg.solve(A, -g)
+            if not _damped_step(H, g, mu, L, dx):
+                mu *= 10.0
+                continue
             # keep each rotation step below 0.5 rad and translation below 0.5 m
             for k in range(0, n, 3):
                 s = np.sqrt(dx[k] ** 2 + dx[k + 1] ** 2 + dx[k + 2] ** 2)
                 if s > 0.5:
                     for a in range(3):
                         dx[k + a] *= 0.5 / s
+            step = 0.0
             for k in range(n):
                 trial[k] = cur[k] + dx[k]
-            _evaluate(trial, True, chain, unk, pts, rch, clr, reg, out, r, Jm)
-            c_new = np.dot(r, r)
+                step = max(step, abs(dx[k]))
+            if step < STEP_TOL:  # steps only shrink as mu grows: x is final to STEP_TOL
+                break
+            c_new = residuals(trial, chain, unk, pts, rch, clr, reg, out, r, sc)
             if c_new < cost:
                 accepted = True
                 break
@@ -354,16 +300,17 @@ def _solve(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
         it += 1
         if not accepted:
             break
+        jacobian(trial, chain, unk, pts, rch, clr, reg, out, Jm, sc)
         decrease = cost - c_new
         cur[:] = trial
         cost = c_new
-        Jc[:, :] = Jm
+        copy_flat(Jc, Jm)
         rc[:] = r
         mu = max(mu * 0.3, 1e-12)
         if decrease <= tol * (1.0 + cost):
             break
     x[:] = cur
-    _evaluate(cur, False, chain, unk, pts, rch, clr, reg, out, r, Jm)
+    pose_at(cur, chain, unk, out, sc)
     out.info[0] = it
     out.info[1] = e0
     out.info[2] = cost
@@ -382,11 +329,11 @@ def _solve_limbs(chain, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm, Rl_b
             x[k, :] = 0.0
             info[k, :] = 0.0
             continue
-        Rl_b[:, :, :] = out.Rl
+        copy_flat(Rl_b, out.Rl)
         pt_joint[0] = limbs.effectors[k]
         pt_joint[1] = limbs.effectors[k]
         xk = x[k].copy()
-        _solve(chain, (root, Rl_b, limbs.joints[k], False), (pt_joint, limbs.targets[k],
+        solve_lm(chain, (root, Rl_b, limbs.joints[k], False), (pt_joint, limbs.targets[k],
                limbs.sw[k]), no_reach, no_clear, (pose_sw, temporal_sw, x_prev[k].copy()), lm,
                xk, out_t)
         x[k, :] = xk

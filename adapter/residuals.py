@@ -1,0 +1,248 @@
+"""The terms of an LM stage at a displacement x: the pose, the residuals and their Jacobian.
+
+The evaluation half of ``adapter.solver`` (numba): ``start_pose`` sets the start pose and its
+FK, ``pose_at`` applies x to it (recomputing only what x moves), ``residuals`` fills the
+residual vector of the point, reach, clearance, pose and temporal terms in that row order and
+returns the energy, ``jacobian`` their analytic Jacobian (d p_e / d v_j =
+(Rw_j J_r(v_j) e_k) x (p_e - p_j)). The term groups are the NamedTuples of adapter.solver,
+read by attribute here; ``Scratch`` holds the work arrays of one solve.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from adapter.kinematics import expmap_into, fk_into, right_jacobian_into
+
+__all__ = ["Scratch", "copy_flat", "jacobian", "moved_joints", "pose_at", "residuals",
+           "start_pose"]
+
+
+@njit(cache=True, inline="always")
+def _w_cross(w0, w1, w2, p, o):
+    """w x (p - o): velocity of point ``p`` for a unit rotation rate ``w`` about joint ``o``."""
+    d0, d1, d2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+    return w1 * d2 - w2 * d1, w2 * d0 - w0 * d2, w0 * d1 - w1 * d0
+
+
+class Scratch(NamedTuple):
+    """Per-solve work arrays of the evaluation (allocated once per ``solve_lm`` call)."""
+
+    root: np.ndarray      # (3,) root position at x
+    E: np.ndarray         # (3, 3) exp(v_j)
+    Jr: np.ndarray        # (3, 3) right Jacobian at v_j
+    bhat: np.ndarray      # (Q, 3) unit directions of the active reach terms
+    active: np.ndarray    # (Q,) bool, reach term active
+    cl_p: np.ndarray      # (L, 3) clearance points at x
+    cl_act: np.ndarray    # (L,) bool, clearance hinge active
+    moved: np.ndarray     # (M,) int64, joints whose FK depends on a rotation unknown (ascending)
+
+
+@njit(cache=True)
+def copy_flat(dst, src):
+    """dst[...] = src for C-contiguous arrays of the same size (a flat loop: numba's copy of a
+    3-d slice costs ~20x more)."""
+    d, s = dst.reshape(-1), src.reshape(-1)
+    for i in range(d.shape[0]):
+        d[i] = s[i]
+
+
+@njit(cache=True)
+def moved_joints(anc, var_joints):
+    """Joints (ascending, so parents first) that a rotation of any of ``var_joints`` moves."""
+    J = anc.shape[0]
+    mark = np.zeros(J, dtype=np.bool_)
+    n = 0
+    for j in range(J):
+        for k in range(var_joints.shape[0]):
+            if anc[var_joints[k], j]:
+                mark[j] = True
+                n += 1
+                break
+    out = np.empty(n, dtype=np.int64)
+    n = 0
+    for j in range(J):
+        if mark[j]:
+            out[n] = j
+            n += 1
+    return out
+
+
+@njit(cache=True)
+def start_pose(chain, unk, out):
+    """out.Rl = Rl0 and its full FK at root0: the state ``pose_at`` updates incrementally."""
+    copy_flat(out.Rl, unk.Rl0)
+    fk_into(chain.parents, chain.offsets, unk.root0, out.Rl, out.pos, out.Rw)
+
+
+@njit(cache=True)
+def pose_at(x, chain, unk, out, sc):
+    """Apply x to the start pose: Rl_j = Rl0_j exp(v_j), then FK, into out.Rl/pos/Rw.
+
+    Only what x changes is recomputed (the varied rotations; all joints if the root translation
+    is an unknown, else the joints below a varied one): the other entries keep the start pose
+    of ``start_pose``, so the numbers are those of a full FK of the whole pose.
+    """
+    Rl0, var_joints, use_trans = unk.Rl0, unk.joints, unk.use_trans
+    Rl, pos, Rw = out.Rl, out.pos, out.Rw
+    nt = 3 if use_trans else 0
+    root = sc.root
+    for a in range(3):
+        root[a] = unk.root0[a] + (x[a] if use_trans else 0.0)
+    E = sc.E
+    for k in range(var_joints.shape[0]):
+        j = var_joints[k]
+        expmap_into(x[nt + 3 * k], x[nt + 3 * k + 1], x[nt + 3 * k + 2], E)
+        for a in range(3):
+            for b in range(3):
+                Rl[j, a, b] = (Rl0[j, a, 0] * E[0, b] + Rl0[j, a, 1] * E[1, b]
+                               + Rl0[j, a, 2] * E[2, b])
+    if use_trans:
+        fk_into(chain.parents, chain.offsets, root, Rl, pos, Rw)
+        return
+    parents, offsets = chain.parents, chain.offsets
+    for i in range(sc.moved.shape[0]):
+        j = sc.moved[i]
+        p = parents[j]
+        if p < 0:
+            for a in range(3):
+                pos[j, a] = root[a]
+                for b in range(3):
+                    Rw[j, a, b] = Rl[j, a, b]
+            continue
+        for a in range(3):
+            pos[j, a] = (pos[p, a] + Rw[p, a, 0] * offsets[j, 0] + Rw[p, a, 1] * offsets[j, 1]
+                         + Rw[p, a, 2] * offsets[j, 2])
+            for b in range(3):
+                Rw[j, a, b] = (Rw[p, a, 0] * Rl[j, 0, b] + Rw[p, a, 1] * Rl[j, 1, b]
+                               + Rw[p, a, 2] * Rl[j, 2, b])
+
+
+@njit(cache=True)
+def residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc):
+    """Pose at x (``pose_at``) and the residuals r; returns r . r (the energy)."""
+    pose_at(x, chain, unk, out, sc)
+    pos, Rw = out.pos, out.Rw
+    nt = 3 if unk.use_trans else 0
+    n = x.shape[0]
+    n_pt = pts.joint.shape[0]
+    n_rc = rch.base.shape[0]
+    bhat, active = sc.bhat, sc.active
+    row = 0
+    for i in range(n_pt):
+        e = pts.joint[i]
+        for a in range(3):
+            r[row + a] = pts.sw[i] * (pos[e, a] - pts.target[i, a])
+        row += 3
+    for i in range(n_rc):
+        b = rch.base[i]
+        d2 = 0.0
+        for a in range(3):
+            bhat[i, a] = rch.target[i, a] - pos[b, a]
+            d2 += bhat[i, a] ** 2
+        d = np.sqrt(d2)
+        active[i] = False
+        if d > rch.length[i] and rch.sw[i] > 0:
+            active[i] = True
+            r[row] = rch.sw[i] * (d - rch.length[i])
+            for a in range(3):
+                bhat[i, a] /= d
+        else:
+            r[row] = 0.0
+        row += 1
+    n_cl = clr.joint.shape[0]
+    cl_p, cl_act = sc.cl_p, sc.cl_act
+    for i in range(n_cl):
+        j = clr.joint[i]
+        s = 0.0
+        for a in range(3):
+            cl_p[i, a] = (pos[j, a] + Rw[j, a, 0] * clr.offset[i, 0]
+                          + Rw[j, a, 1] * clr.offset[i, 1] + Rw[j, a, 2] * clr.offset[i, 2])
+            s += clr.normal[i, a] * cl_p[i, a]
+        cl_act[i] = False
+        if clr.b[i] - s > 0.0 and clr.sw[i] > 0:
+            cl_act[i] = True
+            r[row] = clr.sw[i] * (clr.b[i] - s)
+        else:
+            r[row] = 0.0
+        row += 1
+    for k in range(n):
+        r[row + k] = reg.pose_sw * x[k] if k >= nt else 0.0
+    row += n
+    for k in range(n):
+        r[row + k] = reg.temporal_sw * (x[k] - reg.x_prev[k])
+    e = 0.0
+    for k in range(r.shape[0]):  # a loop: BLAS ddot costs more than the work
+        e += r[k] * r[k]
+    return e
+
+
+@njit(cache=True)
+def jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc):
+    """Jacobian Jm of the residuals at x; out and sc must hold ``residuals`` at this x."""
+    anc = chain.ancestor
+    var_joints, use_trans = unk.joints, unk.use_trans
+    pos, Rw = out.pos, out.Rw
+    nt = 3 if use_trans else 0
+    n = x.shape[0]
+    n_pt, n_rc, n_cl = pts.joint.shape[0], rch.base.shape[0], clr.joint.shape[0]
+    bhat, active, cl_p, cl_act = sc.bhat, sc.active, sc.cl_p, sc.cl_act
+    Jm.reshape(-1)[:] = 0.0  # flat: numba's 2-d slice assignment costs ~6 ns an element
+    # translation columns: every point moves with u
+    if use_trans:
+        row = 0
+        for i in range(n_pt):
+            for a in range(3):
+                Jm[row + a, a] = pts.sw[i]
+            row += 3
+        for i in range(n_rc):
+            if active[i]:
+                for a in range(3):
+                    Jm[row, a] = -rch.sw[i] * bhat[i, a]
+            row += 1
+        for i in range(n_cl):
+            if cl_act[i]:
+                for a in range(3):
+                    Jm[row, a] = -clr.sw[i] * clr.normal[i, a]
+            row += 1
+    Jr = sc.Jr
+    for k in range(var_joints.shape[0]):
+        j = var_joints[k]
+        right_jacobian_into(x[nt + 3 * k], x[nt + 3 * k + 1], x[nt + 3 * k + 2], Jr)
+        for c in range(3):
+            col = nt + 3 * k + c
+            w0 = Rw[j, 0, 0] * Jr[0, c] + Rw[j, 0, 1] * Jr[1, c] + Rw[j, 0, 2] * Jr[2, c]
+            w1 = Rw[j, 1, 0] * Jr[0, c] + Rw[j, 1, 1] * Jr[1, c] + Rw[j, 1, 2] * Jr[2, c]
+            w2 = Rw[j, 2, 0] * Jr[0, c] + Rw[j, 2, 1] * Jr[1, c] + Rw[j, 2, 2] * Jr[2, c]
+            row = 0
+            for i in range(n_pt):
+                e = pts.joint[i]
+                if anc[j, e]:
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[e], pos[j])
+                    Jm[row, col] = pts.sw[i] * c0
+                    Jm[row + 1, col] = pts.sw[i] * c1
+                    Jm[row + 2, col] = pts.sw[i] * c2
+                row += 3
+            for i in range(n_rc):
+                b = rch.base[i]
+                if active[i] and anc[j, b]:
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[b], pos[j])
+                    g = bhat[i, 0] * c0 + bhat[i, 1] * c1 + bhat[i, 2] * c2
+                    Jm[row, col] = -rch.sw[i] * g
+                row += 1
+            for i in range(n_cl):
+                jp = clr.joint[i]
+                if cl_act[i] and anc[j, jp]:
+                    c0, c1, c2 = _w_cross(w0, w1, w2, cl_p[i], pos[j])
+                    g = clr.normal[i, 0] * c0 + clr.normal[i, 1] * c1 + clr.normal[i, 2] * c2
+                    Jm[row, col] = -clr.sw[i] * g
+                row += 1
+    row = 3 * n_pt + n_rc + n_cl
+    for k in range(nt, n):
+        Jm[row + k, k] = reg.pose_sw
+    row += n
+    for k in range(n):
+        Jm[row + k, k] = reg.temporal_sw
