@@ -32,6 +32,7 @@ sys.path.insert(0, str(REPO))
 
 from bench.studies.score import acceptable_region, add_scores  # noqa: E402
 from bench.studies.sweep_folder import read_results  # noqa: E402
+from tools.long_clip import long_clip  # noqa: E402
 
 BENCH = [sys.executable, "-m", "bench"]
 PAIR = ["--pair", "office", "--motion", "default"]
@@ -175,21 +176,7 @@ def corpus_blocks(out: Path, workers: str) -> dict[str, str]:
     return blocks
 
 
-LONG_CLIP = ("13_10.bvh", 17)  # issue 17's long clip: CMU 13_10 forward, backward, ... 17 passes
-
-
-def long_clip(data: Path, dst: Path) -> Path:
-    """Write issue 17's 40,749-frame (52 MB) clip: CMU 13_10 played forward and back 17 times."""
-    name, passes = LONG_CLIP
-    text = (data / name).read_text()
-    head, _, motion = text.partition("MOTION")
-    lines = motion.strip().splitlines()
-    frame_time, frames = lines[1], lines[2:]
-    body = [frames if k % 2 == 0 else frames[::-1] for k in range(passes)]
-    n = passes * len(frames)
-    dst.write_text(f"{head}MOTION\nFrames:\t{n}\n{frame_time}\n"
-                   + "\n".join("\n".join(b) for b in body) + "\n")
-    return dst
+LONG_PASSES = 17  # issue 17's long clip: CMU 13_10 forward, backward, ... 17 passes (40,749 frames)
 
 
 def peak_rss_mb(cmd: list[str]) -> float:
@@ -205,7 +192,8 @@ def peak_rss_mb(cmd: list[str]) -> float:
 def perf_blocks(out: Path, _workers: str) -> dict[str, str]:
     """Run ``avatar-bench perf`` and ``adapt`` on the long clip; return README's performance table."""
     data = Path(os.environ.get("AVATAR_ADAPT_DATA") or REPO.parent / "shared" / "mocap" / "cmu")
-    clip = long_clip(data, out / "long_13_10x17.bvh")
+    clip = out / "long_13_10x17.bvh"
+    long_clip(data / "13_10.bvh", clip, LONG_PASSES)
     rss = peak_rss_mb([*BENCH, "adapt", "--motion", str(clip), "--pair", "office", "-q", "--force",
                        "--out", str(out / "adapt_long")])
     js = out / "perf.json"
@@ -235,7 +223,7 @@ def perf_blocks(out: Path, _workers: str) -> dict[str, str]:
         ("probe / evaluate (both probes + metrics)",
          f"{fmt(d['probe']['probe_frames_per_s'], 0)} frames/s / "
          f"{fmt(d['metrics']['evaluate_us_per_frame'], 0)} us per frame"),
-        (f"`adapt` on the {clip.stat().st_size / 1e6:.0f} MB long clip (CMU 13_10 x {LONG_CLIP[1]}), "
+        (f"`adapt` on the {clip.stat().st_size / 1e6:.0f} MB long clip (CMU 13_10 x {LONG_PASSES}), "
          "peak RSS", f"{rss:.0f} MB"),
     ]
     return {"perf-table": _table(["what", "figure"], [list(r) for r in rows])}
