@@ -29,6 +29,12 @@ fix it at the root:
   is on), which makes the linearised problem strictly convex: a unique minimiser, continuous in
   the input, and the smallest change of the paper's pose that clears.
 
+The hands (issue #16, "arms while walking"; ``hand_capsule``, off by default): the bones end at
+the wrist, but the hand reaches beyond it (the probe's hand capsule); walking through a gap narrower than the
+user's, a hanging hand was the deepest part in the cabinets. Its points ride on the hand joint
+and keep the hand's world orientation in the pass (as its result does), so a hinge on a hand
+point is one on the wrist: n . (wrist + R o) >= b is n . wrist >= b - n . R o.
+
 Cost: the per-object work (which limbs cut, the hinges) runs in the culled kernels of
 ``adapter.clearance_kernels`` when both rooms' furniture compiles; a frame where no limb cuts
 and no correction is carried costs one such call.
@@ -66,6 +72,8 @@ CLEAR_WINDOW_M = 0.03
 PLANTED_Z_M = (0.12, 0.20)
 #: bone sample points per bone radius of length
 CLEAR_DENSITY = 2.0
+#: m: the most a bone point's lead (its approach over limb_clearance_lead) adds to its clearance
+CLEAR_LEAD_MAX_M = 0.1
 
 
 def rotvecs_to_mats(v: np.ndarray) -> np.ndarray:
@@ -79,6 +87,21 @@ def rotvecs_to_mats(v: np.ndarray) -> np.ndarray:
     K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
     K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
     return np.eye(3)[None] + a[:, None, None] * K + b[:, None, None] * (K @ K)
+
+
+def _hand_direction(km: KinematicModel, hand: int) -> np.ndarray:
+    """Unit direction (3,) in the hand's frame from the wrist towards the fingers: the mean of
+    its children's offsets, else its End Site, else its own offset (-z if all vanish), as the
+    bench probe aims its hand capsule."""
+    kids = np.nonzero(km.parents == hand)[0]
+    if kids.size:
+        d = km.offsets[kids].mean(axis=0)
+    elif hand in km.skeleton.end_sites:
+        d = np.asarray(km.skeleton.end_sites[hand], dtype=float)
+    else:
+        d = km.offsets[hand]
+    n = float(np.linalg.norm(d))
+    return d / n if n > 1e-6 else np.array([0.0, 0.0, -1.0])
 
 
 class LimbClearance:
@@ -113,10 +136,24 @@ class LimbClearance:
                     need.append(rad + cfg.limb_clearance_margin)
                     limb.append(k)
                 j = p
+        r_hand, l_hand = cfg.hand_capsule
+        for k in (0, 1):  # the hand beyond the wrist (the probe's hand capsule)
+            h = int(r.hand[k])
+            d = _hand_direction(km, h)
+            n = math.ceil(CLEAR_DENSITY * l_hand / r_hand) if l_hand > 0 else 0
+            for i in range(1, n + 1):
+                joint.append(h)
+                off.append(d * (l_hand * i / n))
+                need.append(r_hand + cfg.limb_clearance_margin)
+                limb.append(k)
         self.joint = np.array(joint, dtype=np.int64)
         self.offset = np.array(off, dtype=float).reshape(-1, 3)
         self.need = np.array(need, dtype=float)
         self.limb = np.array(limb, dtype=np.int64)
+        #: points riding on their limb's end effector (the hand): in a pass they keep the
+        #: effector's world orientation of the start pose, as the pass's result does
+        self.on_eff = self.joint == joints.effectors[self.limb]
+        self._Rw_pts = np.empty((km.n_joints, 3, 3))
         self._pt_eff = np.zeros(2, dtype=np.int64)
         self._no_reach = ReachTerms(np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0),
                                     np.zeros(0))
@@ -127,11 +164,12 @@ class LimbClearance:
         self._Rl_start = np.empty((J, 3, 3))
         self._held = np.zeros((4, 2, 3))
         self._ankle_z = np.zeros(4)
-        grow = float(self.need.max()) + CLEAR_WINDOW_M if self.need.size else 0.0
+        need_max = float(self.need.max()) if self.need.size else 0.0
+        grow = need_max + CLEAR_WINDOW_M + CLEAR_LEAD_MAX_M
         aabbs = remote.aabbs
         self._lo, self._hi = aabbs[:, 0] - grow, aabbs[:, 1] + grow
-        need_max = float(self.need.max()) if self.need.size else 0.0
-        self._lo_cut, self._hi_cut = aabbs[:, 0] - need_max, aabbs[:, 1] + need_max
+        grow_cut = need_max + CLEAR_LEAD_MAX_M
+        self._lo_cut, self._hi_cut = aabbs[:, 0] - grow_cut, aabbs[:, 1] + grow_cut
         #: both rooms' furniture compiles (adapter.distances): the culled kernels of
         #: adapter.clearance_kernels do the per-object work, else the numpy loops below
         self._fast = (compiled and bool(remote.objects) and remote.geoms is not None
@@ -139,6 +177,10 @@ class LimbClearance:
         self._pint = np.stack([self.joint, self.limb], axis=1)
         self._pdat = np.hstack([self.offset, self.need[:, None]])
         self._pts = np.empty((self.joint.shape[0], 3))
+        #: the bone points of the previous frame's pose on entry, and their motion over the
+        #: lead time (limb_clearance_lead) since then (m)
+        self._prev = np.zeros((self.joint.shape[0], 3))
+        self._disp = np.zeros((self.joint.shape[0], 3))
         if self._fast:
             self._geoms = tuple(stack_rooms(remote.geoms, local.geoms))
             self._bounds_cut = np.ascontiguousarray(np.stack([self._lo_cut, self._hi_cut], 1))
@@ -150,9 +192,11 @@ class LimbClearance:
         J = self.km.n_joints
         pos, Rw = np.zeros((J, 3)), np.tile(np.eye(3), (J, 1, 1))
         cutting_mask(pos, Rw, pos, Rw, self._pint, self._pdat, self._bounds_cut, *self._geoms,
-                     self.cfg.refine_eps, np.zeros((4, 6)), self._pts)
+                     self.cfg.refine_eps, np.zeros((4, 6)), self._pts, self._prev, 0.0,
+                     CLEAR_LEAD_MAX_M, self._disp)
         hinges_into(self._pts, pos, Rw, self._pint, self._pdat, np.ones(4, dtype=np.bool_),
-                    CLEAR_WINDOW_M, self._bounds, *self._geoms, 1e-5)
+                    CLEAR_WINDOW_M, self._bounds, *self._geoms, 1e-5, self._disp,
+                    CLEAR_LEAD_MAX_M)
 
     def _points(self, pos: np.ndarray, Rw: np.ndarray) -> np.ndarray:
         """World positions (K, 3) of the bone sample points in the pose (pos, Rw) (a new
@@ -170,7 +214,7 @@ class LimbClearance:
         if self._fast:
             rows = hinges_into(pts, ws.pos_user, ws.Rw_user, self._pint, self._pdat,
                                np.ones(4, dtype=np.bool_) if limbs is None else limbs, window,
-                               self._bounds, *self._geoms, 1e-5)
+                               self._bounds, *self._geoms, 1e-5, self._disp, CLEAR_LEAD_MAX_M)
             return rows if rows[0].shape[0] else None
         J, off, need = self.joint, self.offset, self.need
         near = np.all((pts[:, None, :] >= self._lo[None]) & (pts[:, None, :] <= self._hi[None]),
@@ -183,34 +227,48 @@ class LimbClearance:
         for c in np.nonzero(near.any(axis=0))[0]:
             idx = np.nonzero(near[:, c])[0]
             sd = np.asarray(self.remote.objects[c].signed_distance(pts[idx]), float)
-            close = need[idx] + window - sd > 0
+            disp = self._disp[idx]
+            reach = np.minimum(CLEAR_LEAD_MAX_M, np.linalg.norm(disp, axis=1))
+            close = need[idx] + reach + window - sd > 0
             if not close.any():
                 continue
-            idx, sd = idx[close], sd[close]
+            idx, sd, disp = idx[close], sd[close], disp[close]
+            n = surface_normals(self.remote.objects[c], pts[idx], sd)
+            lead = np.minimum(CLEAR_LEAD_MAX_M,
+                              np.maximum(0.0, -np.einsum("ka,ka->k", n, disp)))
+            want = need[idx] + lead
+            close = want + window - sd > 0
+            idx, sd, n, want = idx[close], sd[close], n[close], want[close]
             pu = ws.pos_user[J[idx]] + np.einsum("kab,kb->ka", ws.Rw_user[J[idx]], off[idx])
             sd_u = np.asarray(self.local.objects[c].signed_distance(pu), float)
-            excess = np.minimum(need[idx], sd_u) - sd  # keep the user's own contacts
+            excess = np.minimum(want, sd_u) - sd  # keep the user's own contacts
             keep = excess + window > 0
             if not keep.any():
                 continue
-            idx, sd, excess = idx[keep], sd[keep], excess[keep]
-            p = pts[idx]
-            n = surface_normals(self.remote.objects[c], p, sd)
-            rows.append((idx, n, excess + np.einsum("ka,ka->k", n, p), excess))
+            idx, excess, n = idx[keep], excess[keep], n[keep]
+            rows.append((idx, n, excess + np.einsum("ka,ka->k", n, pts[idx]), excess))
         if not rows:
             return None
         return tuple(np.concatenate([r[i] for r in rows]) for i in range(4))  # type: ignore
 
     def _linearisation_pose(self, ws: Workspace, root: np.ndarray, base: np.ndarray,
-                            limbs: np.ndarray, x: np.ndarray) -> np.ndarray:
+                            limbs: np.ndarray, x: np.ndarray, Rw_eff: np.ndarray) -> np.ndarray:
         """Bone points (K, 3) of the pose ws.Rl with the two joints of each limb k of ``limbs``
-        at base[j] exp(x[k]) (x (4, 6))."""
+        at base[j] exp(x[k]) (x (4, 6)), the end effectors at world orientations Rw_eff."""
         jk = self.joints.limb_joints[limbs].reshape(-1)
         self._Rl_lin[:] = ws.Rl
         self._Rl_lin[jk] = base[jk] @ rotvecs_to_mats(x[limbs].reshape(-1, 3))
         fk_into(self.km.parents, self.km.offsets, root, self._Rl_lin, self._pos_lin,
                 self._Rw_lin)
-        return self._points(self._pos_lin, self._Rw_lin)
+        return self._pass_points(self._pos_lin, self._Rw_lin, Rw_eff)
+
+    def _pass_points(self, pos: np.ndarray, Rw: np.ndarray, Rw_eff: np.ndarray) -> np.ndarray:
+        """Bone points (K, 3) of the pose (pos, Rw) with the end effectors' world orientations
+        replaced by Rw_eff (4, 3, 3) (a pass keeps them: its hand points follow the wrist)."""
+        R = self._Rw_pts
+        R[:] = Rw
+        R[self.joints.effectors] = Rw_eff
+        return self._points(pos, R)
 
     def push_out(self, ws: Workspace, root: np.ndarray, omega: np.ndarray, reg: float,
                  tmp: float, flags: list[str] | None, dt: float) -> bool:
@@ -229,16 +287,17 @@ class LimbClearance:
             return False
         cfg = self.cfg
         cap = cfg.limb_clearance_rate * dt if ws.clear_started else math.inf
+        lead_scale = cfg.limb_clearance_lead / dt if ws.clear_started else 0.0
         ws.clear_started = True
         if self._fast:
             mask = cutting_mask(ws.pos, ws.Rw, ws.pos_user, ws.Rw_user, self._pint, self._pdat,
                                 self._bounds_cut, *self._geoms, cfg.refine_eps, ws.x_clear,
-                                self._pts)
+                                self._pts, self._prev, lead_scale, CLEAR_LEAD_MAX_M, self._disp)
             if mask == 0:  # most frames: no limb cuts the furniture nor carries a correction
                 return False
             cutting = (mask & (1 << np.arange(4))) != 0
         else:
-            cutting = self._cutting(ws)
+            cutting = self._cutting(ws, lead_scale)
         self._Rl_start[:] = ws.Rl
         self._held[:] = ws.pos[self.joints.effectors][:, None, :]
         self._ankle_z[:] = self._held[:, 0, 2]
@@ -252,13 +311,17 @@ class LimbClearance:
         return self._pass(ws, root, self._Rl_start, np.zeros((4, 6)), self._held, sw, reg, tmp,
                           flags, cap, cutting)
 
-    def _cutting(self, ws: Workspace) -> np.ndarray:
+    def _cutting(self, ws: Workspace, lead_scale: float) -> np.ndarray:
         """Bool (4,): limbs whose bones in the pose ws.pos/Rw cut remote furniture by more than
-        refine_eps beyond the user's own clearance (signed distances only, no normals); the
+        refine_eps beyond the user's own clearance, the lead |disp| added (signed distances
+        only, no normals); the bone points' motion over the lead time into ``_disp``. The
         numpy loops over objects (``cutting_mask`` where the furniture compiles)."""
         out = np.zeros(4, dtype=np.bool_)
-        J, off, need = self.joint, self.offset, self.need
+        J, off = self.joint, self.offset
         pts = self._points(ws.pos, ws.Rw)
+        self._disp[:] = lead_scale * (pts - self._prev)
+        self._prev[:] = pts
+        need = self.need + np.minimum(CLEAR_LEAD_MAX_M, np.linalg.norm(self._disp, axis=1))
         lo, hi = self._lo_cut, self._hi_cut
         near = np.all((pts[:, None, :] >= lo[None]) & (pts[:, None, :] <= hi[None]), axis=2)
         for c in np.nonzero(near.any(axis=0))[0]:
@@ -278,9 +341,11 @@ class LimbClearance:
 
     def _solve_limb(self, ws: Workspace, root: np.ndarray, k: int, Rl_base: np.ndarray,
                     hinges, tgt: np.ndarray, sw: np.ndarray, reg: float, sw_x: float,
-                    x_target: np.ndarray, xk: np.ndarray) -> None:
+                    x_target: np.ndarray, xk: np.ndarray, Rw_eff: np.ndarray) -> None:
         """One LM solve of limb k (rotations Rl_base[jk] exp(x)) with its point terms, the
-        clearance hinges of its points and the pull sw_x (x - x_target); xk in/out."""
+        clearance hinges of its points and the pull sw_x (x - x_target); xk in/out. A hand
+        point p = wrist + Rw_eff o (the hand keeps its world orientation Rw_eff (3, 3)) has the
+        hinge n . p >= b as n . wrist >= b - n . Rw_eff o: a hinge on the wrist."""
         idx, nrm, b, _ = hinges
         mine = self.limb[idx] == k
         sel = idx[mine]
@@ -291,6 +356,12 @@ class LimbClearance:
         self._pt_eff[:] = eff
         w = math.sqrt(self.cfg.lambda_clearance)
         jt, of, nr, bb = self.joint[sel], self.offset[sel], nrm[mine], b[mine]
+        hand = self.on_eff[sel]
+        if hand.any():
+            jt, of, bb = jt.copy(), of.copy(), bb.copy()
+            bb[hand] -= np.einsum("ka,ka->k", nr[hand], of[hand] @ Rw_eff.T)
+            jt[hand] = self.km.parents[eff]
+            of[hand] = self.km.offsets[eff]
         if k >= 2:  # a leg: its ankle no lower than in the start pose (not pushed into the floor)
             jt = np.append(jt, self.km.parents[eff])
             of = np.vstack([of, self.km.offsets[eff]])
@@ -322,7 +393,8 @@ class LimbClearance:
         if not limbs.any():
             return False
         x_start = x_L + ws.x_clear
-        p_start = self._linearisation_pose(ws, root, base, limbs, x_start)
+        Rw_eff = ws.Rw[self.joints.effectors].copy()  # the hands' and feet's world frames
+        p_start = self._linearisation_pose(ws, root, base, limbs, x_start, Rw_eff)
         pts = p_start
         w_t, w_r = tmp ** 2, cfg.lambda_clearance_ref
         sw_x = math.sqrt(w_t + w_r)
@@ -331,7 +403,6 @@ class LimbClearance:
         x_target = (w_t * x_start + w_r * x_L) / max(w_t + w_r, 1e-300)
         x_sol = x_start.copy()
         Rl0 = ws.Rl.copy()
-        Rw_eff = ws.Rw[self.joints.effectors].copy()  # the hands' and feet's world frames
         for _ in range(cfg.limb_clearance_iters):
             hinges = self._hinges(ws, pts, limbs, CLEAR_WINDOW_M)
             if hinges is None:  # nothing near: the plain solution is clear
@@ -340,12 +411,12 @@ class LimbClearance:
             for k in np.nonzero(limbs)[0]:
                 xk = x_sol[k].copy()
                 self._solve_limb(ws, root, k, base, hinges, targets[k], sw[k], reg, sw_x,
-                                 x_target[k].copy(), xk)
+                                 x_target[k].copy(), xk, Rw_eff[k])
                 x_sol[k] = xk
-            pts = self._points(ws.pos, ws.Rw)
+            pts = self._pass_points(ws.pos, ws.Rw, Rw_eff)
         # rate limit: the bone points of x_L + c move at most cap from x_L + c_prev
         c_new = x_sol - x_L
-        p_new = self._linearisation_pose(ws, root, base, limbs, x_sol)
+        p_new = self._linearisation_pose(ws, root, base, limbs, x_sol, Rw_eff)
         step = np.linalg.norm(p_new - p_start, axis=1)
         most = np.zeros(4)
         np.maximum.at(most, self.limb, step)

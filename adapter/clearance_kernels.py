@@ -96,20 +96,30 @@ def _inside(pts, k, bounds, c):
 
 @njit(cache=True)
 def cutting_mask(pos, Rw, pos_user, Rw_user, pint, pdat, bounds, kind, rot, off, size, start,
-                 eps, x_clear, pts):
+                 eps, x_clear, pts, prev, lead_scale, lead_max, disp):
     """Bit l (1 << l) set for each limb l whose bone points in the pose pos / Rw (into pts
-    (K, 3)) cut a remote object by more than eps (m) beyond the wanted clearance min(need, the
-    user's own signed distance to the same local object at the same bone point); CARRY_BIT set
-    if x_clear (4, 6) is not all zero. bounds: the remote bounds grown by need.max()."""
+    (K, 3)) cut a remote object by more than eps (m) beyond the wanted clearance
+    min(need + lead, the user's own signed distance to the same local object at the same bone
+    point); CARRY_BIT set if x_clear (4, 6) is not all zero. The lead: disp (K, 3) (out) =
+    lead_scale (pts - prev), the points' motion over the lead time, prev (K, 3) the previous
+    frame's points (then set to pts; lead_scale 0 without one), lead = min(lead_max, |disp|)
+    here (an upper bound of the approach the hinges use). bounds: the remote bounds grown by
+    need.max() + lead_max."""
     G = (kind, rot, off, size, start)
     n = bounds.shape[0]
     bone_points_into(pos, Rw, pint, pdat, pts)
+    K = pts.shape[0]
+    lead = np.empty(K)
+    for k in range(K):
+        for a in range(3):
+            disp[k, a] = lead_scale * (pts[k, a] - prev[k, a])
+            prev[k, a] = pts[k, a]
+        lead[k] = min(lead_max, np.sqrt(disp[k, 0] ** 2 + disp[k, 1] ** 2 + disp[k, 2] ** 2))
     mask = 0
     for i in range(x_clear.shape[0]):
         for j in range(x_clear.shape[1]):
             if x_clear[i, j] != 0.0:
                 mask = CARRY_BIT
-    K = pts.shape[0]
     every = np.ones(K, dtype=np.bool_)
     for c in _near_objects(pts, every, bounds):
         for k in range(K):
@@ -117,7 +127,7 @@ def cutting_mask(pos, Rw, pos_user, Rw_user, pint, pdat, bounds, kind, rot, off,
             if mask & bit or not _inside(pts, k, bounds, c):
                 continue
             sd = _object_sd(G, c, pts[k, 0], pts[k, 1], pts[k, 2])
-            need = pdat[k, 3]
+            need = pdat[k, 3] + lead[k]
             if need - sd <= eps:
                 continue
             if min(need, _user_sd(pos_user, Rw_user, pint, pdat, k, G, n + c)) - sd > eps:
@@ -127,13 +137,15 @@ def cutting_mask(pos, Rw, pos_user, Rw_user, pint, pdat, bounds, kind, rot, off,
 
 @njit(cache=True)
 def hinges_into(pts, pos_user, Rw_user, pint, pdat, limbs, window, bounds, kind, rot, off, size,
-                start, h):
+                start, h, disp, lead_max):
     """The linearised clearance hinges at the bone points pts (K, 3) of the limbs with
     limbs[l] True: (idx (H,) the bone point, nrm (H, 3) the remote object's outward normal
     there (forward differences of step h, m), b (H,) = excess + nrm . p, excess (H,) = want - sd)
-    for every (object, point) pair with want + window > sd, want = min(need, the user's own
-    signed distance at the same point to the same local object); object by object (ascending),
-    points ascending in each. bounds: the remote bounds grown by need.max() + window."""
+    for every (object, point) pair with want + window > sd, want = min(need + lead, the user's
+    own signed distance at the same point to the same local object), lead = min(lead_max,
+    max(0, -nrm . disp)) the point's approach over the lead time (disp (K, 3), m); object by
+    object (ascending), points ascending in each. bounds: the remote bounds grown by
+    need.max() + window + lead_max."""
     G = (kind, rot, off, size, start)
     n = bounds.shape[0]
     K = pts.shape[0]
@@ -153,11 +165,9 @@ def hinges_into(pts, pos_user, Rw_user, pint, pdat, limbs, window, bounds, kind,
                 continue
             p0, p1, p2 = pts[k, 0], pts[k, 1], pts[k, 2]
             sd = _object_sd(G, c, p0, p1, p2)
-            need = pdat[k, 3]
-            if need + window - sd <= 0.0:
-                continue
-            ex = min(need, _user_sd(pos_user, Rw_user, pint, pdat, k, G, n + c)) - sd
-            if ex + window <= 0.0:
+            d0, d1, d2 = disp[k, 0], disp[k, 1], disp[k, 2]
+            reach = min(lead_max, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+            if pdat[k, 3] + reach + window - sd <= 0.0:
                 continue
             g0 = (_object_sd(G, c, p0 + h, p1, p2) - sd) / h
             g1 = (_object_sd(G, c, p0, p1 + h, p2) - sd) / h
@@ -167,6 +177,12 @@ def hinges_into(pts, pos_user, Rw_user, pint, pdat, limbs, window, bounds, kind,
                 g0, g1, g2 = g0 / nn, g1 / nn, g2 / nn
             else:
                 g0, g1, g2 = 0.0, 0.0, 1.0
+            need = pdat[k, 3] + min(lead_max, max(0.0, -(g0 * d0 + g1 * d1 + g2 * d2)))
+            if need + window - sd <= 0.0:
+                continue
+            ex = min(need, _user_sd(pos_user, Rw_user, pint, pdat, k, G, n + c)) - sd
+            if ex + window <= 0.0:
+                continue
             idx[H] = k
             nrm[H, 0], nrm[H, 1], nrm[H, 2] = g0, g1, g2
             excess[H] = ex

@@ -123,12 +123,8 @@ class AdapterConfig:
     # c = min(radius + limb_clearance_margin, the user's own clearance at the same point in
     # the local room): only what the adaptation adds is pushed out, so user contacts stay and
     # identical rooms stay exact. The signed distance is linearised at the pose, re-linearised
-    # limb_clearance_iters times. False = paper, and the default: on the bench it cuts demo
-    # tps furniture pen. 0.022 -> 0.001 m and locomotion collisions 16 -> 0 (recall 1.0, jerk
-    # +4 %), CMU corridor 16_11 / 10_04 / 05_01 pen. 0.048 / 0.038 / 0.102 -> 0.000 / 0.005 /
-    # 0.044 m (jerk +4 / 0 / +9 %), median latency < 0.5 ms; but on the generated office clip
-    # one joint jumps 21 cm between two frames (tests/test_adapter.py office identity test), so
-    # it is not on by default until that is understood.
+    # limb_clearance_iters times. False = paper; on by default since it is continuous
+    # (issue #16: adapter/clearance.py, docs/DESIGN.md).
     limb_clearance: bool = True
     limb_clearance_margin: float = 0.01  # m
     lambda_clearance: float = 1e4
@@ -142,10 +138,24 @@ class AdapterConfig:
     # (m/s) at any bone point, 5 mm a frame at 120 fps: a limb swung round a corner moves
     # there over a few frames instead of jumping (no joint moves > the user's + 1 cm a frame).
     limb_clearance_rate: float = 0.6
+    # Beyond the paper (issue #16): anticipation (s). A bone point approaching furniture wants
+    # its clearance plus how far it would come closer in this time at its current speed (at
+    # most adapter.clearance.CLEAR_LEAD_MAX_M), so the rate-limited correction can start
+    # before an arm swinging into a narrower gap arrives. 0 = off, the default: on CMU 05_01 /
+    # 13_10 in the corridor pair it moved locomotion collisions 26 / 60 -> 29 / 74 (0.15 s) and,
+    # with limb_clearance_rate 1.1, to 31 / 18 but with joint jumps of the user's + 1.6 cm.
+    limb_clearance_lead: float = 0.0
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
     # (bench.probe.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.
     limb_radii: tuple[float, float, float, float] = (0.045, 0.04, 0.07, 0.05)
+    # Beyond the paper (issue #16): the hand beyond the wrist, a capsule of this (radius,
+    # length) (m) from the hand joint towards the fingers, kept out of the furniture with the
+    # limb bones (its points keep the hand's world orientation, as the pass does); length 0
+    # leaves the hands out, the default for now. (0.018, 0.08) is the bench probe's hand
+    # (BodyShape.hand, hand_length): CMU 05_01 / 13_10 in the corridor pair 43 / 153 -> 26 / 60
+    # locomotion collision frames, jerk unchanged, office clip unchanged.
+    hand_capsule: tuple[float, float] = (0.018, 0.0)
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0
@@ -182,7 +192,8 @@ class AdapterConfig:
         nonneg = ("lambda_g", "lambda_o_root", "lambda_r", "lambda_s", "lambda_p_spine",
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
-                  "lambda_clearance", "lambda_clearance_ref", "solver_tol")
+                  "lambda_clearance", "lambda_clearance_ref", "solver_tol",
+                  "limb_clearance_lead")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -198,6 +209,12 @@ class AdapterConfig:
             raise ConfigError(f"config: limb_radii must be 4 finite numbers > 0 (upper arm, "
                               f"forearm, thigh, shin), got {self.limb_radii!r}")
         object.__setattr__(self, "limb_radii", tuple(float(v) for v in radii))
+        hand = tuple(self.hand_capsule)
+        if not (len(hand) == 2 and all(isinstance(v, int | float) and math.isfinite(v)
+                                       for v in hand) and hand[0] > 0 and hand[1] >= 0):
+            raise ConfigError(f"config: hand_capsule must be (radius > 0, length >= 0) in m, "
+                              f"got {self.hand_capsule!r}")
+        object.__setattr__(self, "hand_capsule", tuple(float(v) for v in hand))
         for name in ("max_iter_root", "max_iter_spine", "max_iter_limb", "teleport_accept",
                      "limb_clearance_iters"):
             v = getattr(self, name)
@@ -296,8 +313,9 @@ class AdapterConfig:
         bad = sorted(set(data) - names)
         if bad:
             raise ConfigError(MSG_UNKNOWN.format(path=path, keys=", ".join(bad)))
-        if isinstance(data.get("limb_radii"), list):
-            data["limb_radii"] = tuple(data["limb_radii"])
+        for key in ("limb_radii", "hand_capsule"):
+            if isinstance(data.get(key), list):
+                data[key] = tuple(data[key])
         try:
             return cls().replace(**data)
         except (ConfigError, TypeError, ValueError) as e:

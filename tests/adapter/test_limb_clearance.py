@@ -136,13 +136,65 @@ def test_compiled_clearance_equals_the_numpy_loops_on_generated_clips(skel) -> N
         np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-9)
 
 
-def test_compiled_clearance_equals_the_numpy_loops_on_a_cmu_clip(cmu_dir) -> None:
+@pytest.mark.parametrize("lead", [0.0, 0.1])
+def test_compiled_clearance_equals_the_numpy_loops_on_a_cmu_clip(cmu_dir, lead) -> None:
     """05_01 through the corridor pair, the frames where its arms swing past the cabinets
-    (the clearance cuts in from frame 246 to 317): the same poses within 1e-9 m."""
+    (the clearance cuts in from frame 246 to 317), with and without anticipation
+    (limb_clearance_lead), the hands cleared too: the same poses within 1e-9 m."""
     from bench.pipeline import load_pair_arg, prepare_clip
 
     pair = load_pair_arg("corridor")
     motion = prepare_clip(cmu_dir / "05_01.bvh", pair).motion.slice(220, 340)
-    fast, ref, cutting = _compiled_and_numpy(pair, motion)
+    cfg = AdapterConfig(limb_clearance_lead=lead, hand_capsule=HAND)
+    fast, ref, cutting = _compiled_and_numpy(pair, motion, cfg)
     assert cutting >= 40
     np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-9)
+
+
+HAND = (0.018, 0.08)  # m: the probe's hand capsule (radius, length beyond the wrist)
+
+
+def hand_depth(m: Motion, roles, scene, radius: float = 0.018, length: float = 0.08
+               ) -> np.ndarray:
+    """(F,) max penetration (m) of the two hands' capsules (the probe's: ``radius``, from the
+    wrist ``length`` towards the mean of the hand's children) in the scene's objects."""
+    from adapter.motion.skeleton import fk
+
+    pos, rot = fk(m.skeleton, m.root_pos, m.rotations)
+    out = np.zeros(len(m))
+    t = np.linspace(0.0, 1.0, 20)
+    for h in roles.hand:
+        kids = [j for j in range(m.skeleton.n_joints) if m.skeleton.parents[j] == h]
+        d = np.mean([m.skeleton.offsets[j] for j in kids], axis=0)
+        d = d / np.linalg.norm(d) * length
+        tip = pos[:, h] + np.einsum("fab,b->fa", rot[:, h], d)
+        p = pos[:, h, None] + t[None, :, None] * (tip - pos[:, h])[:, None]
+        for obj in scene.objects.values():
+            sd = obj.signed_distance(p.reshape(-1, 3)).reshape(len(m), -1)
+            out = np.maximum(out, np.maximum(radius - sd, 0.0).max(axis=1))
+    return out
+
+
+def test_the_hand_beyond_the_wrist_is_kept_out_of_the_cabinets(cmu_dir) -> None:
+    """05_01 walks through the corridor pair's gap, 0.55 m remotely (1.2 m locally): its left
+    hand hangs up to 7 cm into cabinet_b (frames 250-292) when only the arm bones are cleared. With
+    the hand capsule (AdapterConfig.hand_capsule) the hand is pushed out too, at the clearance's
+    rate: fewer deep frames, out before the arm bones alone would be, no joint faster than the user's
+    + 1 cm a frame."""
+    from bench.pipeline import load_pair_arg, prepare_clip
+
+    pair = load_pair_arg("corridor")
+    user = prepare_clip(cmu_dir / "05_01.bvh", pair).motion.slice(200, 320)
+    roles = roles_for(user.skeleton)
+    cfg = AdapterConfig(hand_capsule=HAND)
+    off = Adapter(pair, user.skeleton, roles, cfg.replace(hand_capsule=(0.018, 0.0))).run(user)
+    on = Adapter(pair, user.skeleton, roles, cfg).run(user)
+    d_off, d_on = hand_depth(off, roles, pair.remote), hand_depth(on, roles, pair.remote)
+    assert hand_depth(user, roles, pair.local).max() == 0.0  # the user's hands are clear
+    assert d_off.max() > 0.06 and (d_off > 0.01).sum() >= 40
+    assert (d_on > 0.01).sum() <= 0.7 * (d_off > 0.01).sum()
+    # frames 280-291: cleared, while the arm bones alone leave the hand 2-3 cm in
+    assert d_on[80:92].max() < 0.005 and d_off[80:92].min() > 0.015
+    assert excess_step(on, user).max() <= max(0.01, excess_step(off, user).max())
+    with pytest.raises(Exception, match="hand_capsule"):
+        AdapterConfig(hand_capsule=(0.0, 0.08))
