@@ -4,18 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjcf_scenes.geometry import polygon_signed_distance
+from mjcf_scenes.geometry import points_in_polygon, polygon_signed_distance
 
 
 def outside_distance(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Distance (m) of each point outside the room polygon, 0 inside or on the boundary.
 
     ``xy`` (..., 2) points, ``polygon`` (K, 2) room corners in order (any winding). Distance
-    is to the nearest wall segment; inside is by the even-odd crossing rule.
+    is to the nearest wall segment; inside is by the even-odd crossing rule. The wall distances
+    are computed only for the points not inside (the crossing test is cheaper; inside points
+    are 0 either way), so a body in its room costs one crossing test per point.
     """
     p = np.asarray(xy, dtype=float)
-    d = polygon_signed_distance(p.reshape(-1, 2), polygon)
-    return np.maximum(d, 0.0).reshape(p.shape[:-1])
+    flat = p.reshape(-1, 2)
+    out = np.zeros(len(flat))
+    outside = ~points_in_polygon(flat, polygon)
+    if outside.any():
+        out[outside] = np.maximum(polygon_signed_distance(flat[outside], polygon), 0.0)
+    return out.reshape(p.shape[:-1])
 
 
 def room_exit(xy: np.ndarray, polygon: np.ndarray, tol: float = 0.01

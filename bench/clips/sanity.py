@@ -25,6 +25,9 @@ from adapter.motion.skeleton import Motion, Skeleton, end_site_positions, fk
 from bench.clips import signals
 from bench.clips.load import ClipInfo, load_clip
 
+#: frames per FK block of the inspection (bounded memory on long clips)
+FK_BLOCK_FRAMES = 4096
+
 __all__ = ["ClipInfo", "Event", "SanityConfig", "SanityReport", "ground_motion",
            "inspect_motion", "load_clip"]
 
@@ -196,6 +199,21 @@ def _parts(skel: Skeleton) -> tuple[_Parts, str]:
 
 
 
+def _positions_and_feet(skel: Skeleton, parts: _Parts, root_pos: np.ndarray, rots: np.ndarray,
+                        block: int = FK_BLOCK_FRAMES) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """World joint positions (F, J, 3) and the foot points (:func:`_foot_points`), by FK of
+    ``block`` frames at a time: a long clip's (F, J, 3, 3) joint rotations are never all held."""
+    F = len(root_pos)
+    pos = np.empty((F, skel.n_joints, 3))
+    feet: dict[str, np.ndarray] = {}
+    for a in range(0, F, block):
+        p, r = fk(skel, root_pos[a:a + block], rots[a:a + block])
+        pos[a:a + block] = p
+        for side, pts in _foot_points(skel, parts, p, r).items():
+            feet.setdefault(side, np.empty((F,) + pts.shape[1:]))[a:a + block] = pts
+    return pos, feet
+
+
 def _quat_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     dot = np.clip(np.abs(np.sum(a * b, axis=-1)), 0.0, 1.0)
     return np.degrees(2.0 * np.arccos(dot))
@@ -250,9 +268,8 @@ def _flip_ranges(motion: Motion, cfg: SanityConfig) -> list[tuple[int, int, int,
 
 
 
-def _floor(motion: Motion, parts: _Parts, pos: np.ndarray, rot: np.ndarray, cfg: SanityConfig,
+def _floor(motion: Motion, feet: dict[str, np.ndarray], cfg: SanityConfig,
            exclude: np.ndarray | None) -> tuple[float, int]:
-    feet = _foot_points(motion.skeleton, parts, pos, rot)
     lows: list[float] = []
     # runs have short stances with rolling feet: if no stance is found, relax once
     for speed, min_s in ((cfg.stance_speed, cfg.min_contact_s), (2 * cfg.stance_speed, 0.0)):
@@ -327,8 +344,8 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
         idx = np.where(idx < 0, int(np.argmax(finite)), idx)
         root_pos, rots = root_pos[idx], rots[idx]
     clean = Motion(skel, fps, root_pos, rots, motion.source)
-    pos, rot = fk(skel, root_pos, rots)
     parts, how = _parts(skel)
+    pos, feet = _positions_and_feet(skel, parts, root_pos, rots)
     notes.append(how)
 
     # flips first: their frames are kept out of the floor estimate
@@ -338,7 +355,7 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
                                f"local rotation jumps {jump:.0f} deg in one frame"))
         if j in {jj for v in parts.feet.values() for jj in v} or skel.parents[j] < 0:
             flipped[s:e + 1] = True
-    floor, n_steps = _floor(clean, parts, pos, rot, cfg, flipped)
+    floor, n_steps = _floor(clean, feet, cfg, flipped)
     notes.append(f"floor from {n_steps} stance phase(s)")
 
     # frozen channels (the whole clip)
@@ -389,7 +406,6 @@ def inspect_motion(motion: Motion, info: ClipInfo | None = None,
                                        f"elbow flexion up to {a[s:e + 1].max():.0f} deg"))
 
     # contacts, heights relative to the estimated floor
-    feet = _foot_points(skel, parts, pos, rot)
     min_c = max(1, int(round(cfg.min_contact_s * fps)))
     for side, pts in feet.items():
         _, h_slow, _ = _foot_low(pts, fps, cfg.stance_speed)

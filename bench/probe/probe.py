@@ -243,7 +243,7 @@ class Probe:
             kd = key_dist[s:e]
             self._contacts(0, cf[:n_c], cg[:n_c], cd[:n_c], cdep, kd)
             if n_obj and len(self._key_local):
-                self._distance_pass(0, Q[s:e], gx[:n], kd)
+                self._distance_pass(gx[:n], gm[:n], kd)
                 self._exact_key_dist(dep, kd)
             if not per_geom:
                 depth[s:e, 0] = dep.max(axis=1)
@@ -307,8 +307,14 @@ class Probe:
         kk = (k >= 0) & (c >= 1)
         np.minimum.at(key_dist, (f[kk], k[kk], c[kk] - 1), dist[kk])
 
-    def _distance_pass(self, s: int, Q: np.ndarray, gx: np.ndarray, key_dist: np.ndarray) -> None:
-        """mj_geomDistance for key/furniture geom pairs beyond the margin but maybe < distmax."""
+    def _distance_pass(self, gx: np.ndarray, gm: np.ndarray, key_dist: np.ndarray) -> None:
+        """mj_geomDistance for key/furniture geom pairs beyond the margin but maybe < distmax.
+
+        ``gx`` / ``gm`` (n, G, 3 | 9): the avatar geom poses of the chunk's frames from
+        :meth:`_play`, copied back into ``data`` (mj_geomDistance reads only the two geoms'
+        poses; the furniture never moves), so no frame is run through the kinematics twice.
+        Pairs go frame by frame, nearest first, each skipped when its bounding-sphere gap cannot
+        beat the best distance found so far."""
         m, d = self.model, self.data
         kl, furn = self._key_local, self._furn
         dm = self.config.distmax
@@ -318,25 +324,27 @@ class Probe:
         gap -= self._rbound[furn][None, None]
         keys = self._key_of_local[kl]
         cols = self.avatar.geom_column[furn] - 1
-        covered = key_dist[s:s + len(Q)][:, keys][:, :, cols] < self._margin
-        cand = (gap < dm) & ~covered
-        frames = np.nonzero(cand.any(axis=(1, 2)))[0]
-        g_ids = self.avatar.geom_ids.tolist()
-        keys, cols, kl, furn = keys.tolist(), cols.tolist(), kl.tolist(), furn.tolist()
-        gdist, kin = mujoco.mj_geomDistance, mujoco.mj_kinematics
-        qpos, qs = d.qpos, self._qs
-        for t in frames:
-            qpos[qs] = Q[t]
-            kin(m, d)
-            ii, jj = np.nonzero(cand[t])
-            order = np.argsort(gap[t, ii, jj])  # nearest first: later pairs often skip
-            rows = key_dist[s + t]
-            for i, j, lb in zip(ii[order].tolist(), jj[order].tolist(),
-                                gap[t, ii, jj][order].tolist(), strict=True):
-                k, c = keys[i], cols[j]
-                if lb >= rows[k, c]:  # this pair cannot beat the best distance found so far
-                    continue
-                dist = gdist(m, d, g_ids[kl[i]], furn[j], dm, None)
-                if dist < rows[k, c]:
-                    rows[k, c] = dist
-
+        covered = key_dist[:, keys][:, :, cols] < self._margin
+        tt, ii, jj = np.nonzero((gap < dm) & ~covered)
+        if not len(tt):
+            return
+        lb = gap[tt, ii, jj]
+        order = np.lexsort((lb, tt))  # by frame, nearest first: later pairs often skip
+        g_key = self.avatar.geom_ids[kl].tolist()
+        keys, cols, furn = keys.tolist(), cols.tolist(), furn.tolist()
+        gdist = mujoco.mj_geomDistance
+        xpos, xmat = d.geom_xpos, d.geom_xmat
+        g0, g1 = self._g0, self._g0 + self._G
+        best = key_dist.tolist()  # (n, 5, n_obj) nested lists: cheap scalar reads and writes
+        now = -1
+        for t, i, j, b in zip(tt[order].tolist(), ii[order].tolist(), jj[order].tolist(),
+                              lb[order].tolist(), strict=True):
+            row, c = best[t][keys[i]], cols[j]
+            if b >= row[c]:  # this pair cannot beat the best distance found so far
+                continue
+            if t != now:
+                xpos[g0:g1], xmat[g0:g1], now = gx[t], gm[t], t
+            dist = gdist(m, d, g_key[i], furn[j], dm, None)
+            if dist < row[c]:
+                row[c] = dist
+        key_dist[:] = best
