@@ -43,6 +43,7 @@ from adapter.errors import AdapterError
 from adapter.fast_targets import FastTargets
 from adapter.importance import importance
 from adapter.kinematics import KinematicModel, fk_into, mats_to_quats, quats_to_mats
+from adapter.limb_targets import MiddleTargets
 from adapter.mapping.space import SpaceMapping
 from adapter.motion.skeleton import Frame, Motion, Skeleton
 from adapter.refine import TemporalBlend, Tips, refine_tips
@@ -119,6 +120,8 @@ class Adapter:
         self.fast_targets = FastTargets.build(self.local_scene, mapping, self.object_names,
                                               self.joints.key, self.joints.points,
                                               self.joints.fwd_local, self._deltas, cfg)
+        self.middles = MiddleTargets(cfg, self.joints.limb_joints, self.joints.effectors,
+                                     self.local_scene, mapping, self.object_names)
         self.key = self.joints.key        # root, lhand, rhand, lfoot, rfoot
         self.body = self.joints.points    # body points of the closest-object test
         self.effectors = [int(e) for e in self.joints.effectors]
@@ -239,7 +242,8 @@ class Adapter:
                                                       tmp)
         clock.lap("spine")
         energy["limbs"], iters["limbs"], _ = limb_stage(cfg, km, jt, ws, omega, targets_P,
-                                                        targets_O, root1, tmp)
+                                                        targets_O, root1, tmp,
+                                                        self.middles(c, ws.pos_user))
         clock.lap("limbs")
         if cfg.keep_effector_orientation:  # beyond the paper
             keep_effector_orientation(km, jt, ws, Rz, root1)

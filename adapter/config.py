@@ -145,6 +145,17 @@ class AdapterConfig:
     # 13_10 in the corridor pair it moved locomotion collisions 26 / 60 -> 29 / 74 (0.15 s) and,
     # with limb_clearance_rate 1.1, to 31 / 18 but with joint jumps of the user's + 1.6 cm.
     limb_clearance_lead: float = 0.0
+    # Beyond the paper (issue #16): weight (m^-2, next to E_o's lambda_o_limb) of a point term
+    # on each limb's middle joint (knee, elbow) in the Sec. 7.3 stage, toward its F_O target of
+    # the closest object, times the importance of the limb's own distance to that object
+    # (adapter/limb_targets.py): a thigh on a raised seat rises with it, a forearm on a lowered
+    # top goes down with it. 0 = paper (knees and elbows get no targets).
+    lambda_mid_limb: float = 10.0
+    # Beyond the paper (issue #16): importance threshold (m) of those middle-joint terms, of the
+    # gap between the limb's upper bone or middle joint and the object (bone surface to
+    # surface): 1 resting on it, 0 from this gap on (cosine, Sec. 6's falloff). Tighter than
+    # delta_end_effector: an elbow above a hand that reaches for a seat is not resting on it.
+    delta_mid_limb: float = 0.1
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
     # (bench.probe.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.
@@ -175,7 +186,8 @@ class AdapterConfig:
         if self.refine_mode not in REFINE_MODES:
             raise ConfigError(f"config: refine_mode must be one of {REFINE_MODES}, "
                               f"got {self.refine_mode!r}")
-        positive = ("beta", "delta_root", "delta_end_effector", "limb_clearance_rate")
+        positive = ("beta", "delta_root", "delta_end_effector", "limb_clearance_rate",
+                    "delta_mid_limb")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -193,7 +205,7 @@ class AdapterConfig:
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
                   "lambda_clearance", "lambda_clearance_ref", "solver_tol",
-                  "limb_clearance_lead")
+                  "limb_clearance_lead", "lambda_mid_limb")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

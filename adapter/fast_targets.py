@@ -26,7 +26,7 @@ from adapter.distances import closest_into, forward_normals_into
 from adapter.mapping.tps import AffineMap, IdentityMap, TPSMap, tps_jacobian_into, tps_map_into
 from adapter.targets import CULL_TOL_M, SceneDistances, offset_along_mapped_normals
 
-__all__ = ["FALLOFF_CODES", "FastTargets", "TargetsOut", "map_params"]
+__all__ = ["FALLOFF_CODES", "FastTargets", "TargetsOut", "importance_one", "map_params"]
 
 FALLOFF_CODES = {"cosine": 0, "linear": 1, "smoothstep": 2, "inverse": 3}
 NORMAL_STEP_M = 1e-5  # forward-difference step of the surface normals (targets.surface_normals)
@@ -113,7 +113,7 @@ class FastTargets:
 
 
 @njit(cache=True)
-def _importance(d, delta, falloff):
+def importance_one(d, delta, falloff):
     """``adapter.importance.importance`` of one distance d (m), threshold delta (m)."""
     t = d / delta
     if np.isnan(t):
@@ -141,7 +141,7 @@ def _targets(pos, R_root, key, body, G, aabbs, tol, deltas, falloff, fwd, last_h
     c = closest_into(P, G, aabbs, tol, sd)
     for k in range(5):
         d_key[k] = sd[k]
-        omega[k] = _importance(sd[k], deltas[c, 0] if k == 0 else deltas[c, 1], falloff)
+        omega[k] = importance_one(sd[k], deltas[c, 0] if k == 0 else deltas[c, 1], falloff)
     # Sec. 5.1 heading d_hat: the pelvis forward axis in xy (the last one if it faces up/down)
     d0 = R_root[0, 0] * fwd[0] + R_root[0, 1] * fwd[1] + R_root[0, 2] * fwd[2]
     d1 = R_root[1, 0] * fwd[0] + R_root[1, 1] * fwd[1] + R_root[1, 2] * fwd[2]

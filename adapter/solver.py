@@ -108,6 +108,9 @@ class LimbTerms(NamedTuple):
     targets: np.ndarray    # (L, 2, 3) m, of E_o and of E_f (or the arm keep term)
     sw: np.ndarray         # (L, 2) square-root weights of those two terms
     active: np.ndarray     # (L,) bool, limbs to solve (the others get x = 0)
+    # beyond the paper (adapter.limb_targets): a point term on the middle joint (knee, elbow)
+    mid_target: np.ndarray  # (L, 3) m
+    mid_sw: np.ndarray      # (L,) square-root weight, 0 = the paper
 
 
 class PoseBuffers(NamedTuple):
@@ -148,7 +151,8 @@ def solve_limbs(chain: Chain, root: np.ndarray, limbs: LimbTerms, pose_sw: float
     """Sec. 7.3: the limbs one after the other (independent chains) in one compiled call.
 
     ``limbs`` holds each limb's two joints, end effector, the targets and square-root weights
-    of its two point terms (E_o and E_f or the arm keep term); x / x_prev (L, 6) are warm
+    of its two point terms (E_o and E_f or the arm keep term) and of the middle joint's point
+    term (beyond the paper, adapter.limb_targets); x / x_prev (L, 6) are warm
     starts (in/out) and previous solutions; limbs with active[k] False are skipped
     (x[k] = 0). out.Rl is updated in place (out.info is scratch, Rl_b too); info (L, 3) per
     limb.
@@ -320,7 +324,9 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
 def _solve_limbs(chain, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm, Rl_b, out_t, info):
     """The loop of ``solve_limbs`` (groups as tuples, named again here)."""
     limbs, out = LimbTerms(*limbs_t), PoseBuffers(*out_t)
-    pt_joint = np.empty(2, dtype=np.int64)
+    pt_joint = np.empty(3, dtype=np.int64)
+    pt_target = np.empty((3, 3))
+    pt_sw = np.empty(3)
     e_v = np.zeros(0)
     no_reach = (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), e_v, e_v)
     no_clear = (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)), e_v, e_v)
@@ -332,9 +338,14 @@ def _solve_limbs(chain, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm, Rl_b
         copy_flat(Rl_b, out.Rl)
         pt_joint[0] = limbs.effectors[k]
         pt_joint[1] = limbs.effectors[k]
+        pt_joint[2] = limbs.joints[k, 1]
+        for a in range(3):
+            pt_target[0, a] = limbs.targets[k, 0, a]
+            pt_target[1, a] = limbs.targets[k, 1, a]
+            pt_target[2, a] = limbs.mid_target[k, a]
+        pt_sw[0], pt_sw[1], pt_sw[2] = limbs.sw[k, 0], limbs.sw[k, 1], limbs.mid_sw[k]
         xk = x[k].copy()
-        solve_lm(chain, (root, Rl_b, limbs.joints[k], False), (pt_joint, limbs.targets[k],
-               limbs.sw[k]), no_reach, no_clear, (pose_sw, temporal_sw, x_prev[k].copy()), lm,
-               xk, out_t)
+        solve_lm(chain, (root, Rl_b, limbs.joints[k], False), (pt_joint, pt_target, pt_sw),
+                 no_reach, no_clear, (pose_sw, temporal_sw, x_prev[k].copy()), lm, xk, out_t)
         x[k, :] = xk
         info[k, :] = out.info

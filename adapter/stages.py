@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -85,7 +86,8 @@ class Workspace:
     the limb stage ``Rl_pre``; solver info (3,). Warm starts (the previous frame's solutions):
     ``x_root`` (3,), ``x_spine`` (3 per spine variable), ``x_limb`` (4, 6), the limb clearance
     correction ``x_clear`` (4, 6) (adapter.clearance); the limb stage's
-    ``limb_targets`` (4, 2, 3), ``limb_sw`` (4, 2), ``limb_active`` (4,), ``limb_info`` (4, 3).
+    ``limb_targets`` (4, 2, 3), ``limb_sw`` (4, 2), ``mid_target`` (4, 3), ``mid_sw`` (4,),
+    ``limb_active`` (4,), ``limb_info`` (4, 3).
     ``out`` / ``out_limb`` name the solver's output buffers (Rl, pos, Rw, info / scratch info);
     ``Rz`` (3, 3) the yaw of M_init, ``root1`` (3,) the root stage's solution (m).
     """
@@ -105,6 +107,8 @@ class Workspace:
         self.limb_targets = np.zeros((4, 2, 3))
         self.limb_sw = np.zeros((4, 2))
         self.limb_active = np.zeros(4, dtype=np.bool_)
+        self.mid_target = np.zeros((4, 3))  # the middle joints' terms (adapter.limb_targets)
+        self.mid_sw = np.zeros(4)
         self.limb_info = np.zeros((4, 3))
         self.empty_i = np.zeros(0, dtype=np.int64)
         self.empty_v = np.zeros(0)
@@ -257,12 +261,17 @@ def _spine_solve(chain, Rl_init, root1, omega, tO, spine_vars, reach_base, arm_l
 
 def limb_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: Workspace,
                omega: np.ndarray, targets_P: np.ndarray, targets_O: np.ndarray,
-               root1: np.ndarray, tmp: float) -> tuple[tuple[float, float], int, np.ndarray]:
+               root1: np.ndarray, tmp: float,
+               mid: Any = None
+               ) -> tuple[tuple[float, float], int, np.ndarray]:
     """7.3: 10 E_o + 10 E_f + 1e-5 E_P, each limb on its two joints (Eq. 23-26).
 
     E_o pulls the end effector to its F_O target (weight lambda_o omega), E_f a foot to its F_P
-    target (lambda_f (1 - omega)). Returns (energy before, after), the LM iterations summed over
-    the limbs, and the warm starts the stage began from (the clearance pass reuses them).
+    target (lambda_f (1 - omega)). Beyond the paper, ``mid`` (an adapter.limb_targets
+    MiddleTargets that read this frame's user pose) adds a point term on each knee and elbow
+    and moves the foot's E_f (the arm's keep) target with it.
+    Returns (energy before, after), the LM iterations summed over the limbs, and the warm
+    starts the stage began from (the clearance pass reuses them).
     ws.Rl/pos/Rw hold the solved pose; the limb terms stay in ws.limb_targets/limb_sw.
     """
     use_o = 1.0 if cfg.use_Eo else 0.0
@@ -271,9 +280,15 @@ def limb_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
     _limb_terms_into(km.parents, km.offsets, root1, ws.Rl, ws.pos, ws.Rw, joints.effectors, omega,
                      targets_P, targets_O, use_o * cfg.lambda_o_limb, cfg.lambda_f, cfg.use_Ef,
                      cfg.keep_user_pose, tmp, ws.x_limb, tgt, sw, active)
+    if mid is not None:  # beyond the paper: knees and elbows (adapter.limb_targets)
+        mid.fill(ws.pos, tgt, ws.mid_target, ws.mid_sw)
+        active |= ws.mid_sw > 0
+    else:
+        ws.mid_sw[:] = 0.0
     linfo = ws.limb_info
     x_limb_prev = ws.x_limb.copy()
-    solve_limbs(km.chain, root1, LimbTerms(joints.limb_joints, joints.effectors, tgt, sw, active),
+    solve_limbs(km.chain, root1, LimbTerms(joints.limb_joints, joints.effectors, tgt, sw, active,
+                                          ws.mid_target, ws.mid_sw),
                 reg, tmp, ws.x_limb, x_limb_prev, LMSettings(cfg.max_iter_limb, cfg.solver_tol),
                 ws.Rl_b, ws.out_limb, linfo)
     fk_into(km.parents, km.offsets, root1, ws.Rl, ws.pos, ws.Rw)
