@@ -149,8 +149,10 @@ class AdapterConfig:
     # on each limb's middle joint (knee, elbow) in the Sec. 7.3 stage, toward its F_O target of
     # the closest object, times the importance of the limb's own distance to that object
     # (adapter/limb_targets.py): a thigh on a raised seat rises with it, a forearm on a lowered
-    # top goes down with it. 0 = paper (knees and elbows get no targets).
-    lambda_mid_limb: float = 10.0
+    # top goes down with it. 0 = paper (knees and elbows get no targets), the default until
+    # README's demo table is regenerated with it: 10 measured (office, tps) raised seat +10 cm
+    # furniture pen. 0.014 -> 0.006 m, locomotion collisions 13 -> 0, contact recall kept.
+    lambda_mid_limb: float = 0.0
     # Beyond the paper (issue #16): importance threshold (m) of those middle-joint terms, of the
     # gap between the limb's upper bone or middle joint and the object (bone surface to
     # surface): 1 resting on it, 0 from this gap on (cosine, Sec. 6's falloff). Tighter than

@@ -121,15 +121,16 @@ def _compiled_and_numpy(pair, motion: Motion, cfg: AdapterConfig | None = None
 
 def test_compiled_clearance_equals_the_numpy_loops_on_generated_clips(skel) -> None:
     """The office interaction clip around its two clearance episodes (a foot over chair_1, the
-    frames 1565-1586 and 2081-2088) and the thigh-over-a-box-edge sweep: the same poses within
-    1e-9 m (float reordering only)."""
+    frames 1565-1586 and 2081-2088, with the knee targets off: they shorten the first) and
+    the thigh-over-a-box-edge sweep: the same poses within 1e-9 m (float reordering only)."""
     from bench.pipeline import default_clip
 
     clip, office = default_clip()
     sweep, box = edge_sweep(skel, 0.05)
+    alone = AdapterConfig(lambda_mid_limb=0.0)  # the episodes as the clearance alone meets them
     for pair, motion, cfg, episodes in (
-            (office, clip.motion.slice(1540, 1620), None, 20),
-            (office, clip.motion.slice(2060, 2110), None, 6),
+            (office, clip.motion.slice(1540, 1620), alone, 20),
+            (office, clip.motion.slice(2060, 2110), alone, 6),
             (box, sweep, AdapterConfig(delta_overrides={"box": (1e-3, 1e-3)}), 100)):
         fast, ref, cutting = _compiled_and_numpy(pair, motion, cfg)
         assert cutting >= episodes  # the clearance was at work

@@ -24,6 +24,7 @@ from tests.adapter.limbs import RADII, lateral_forward, limb_depth
 from tests.adapter.rooms import make_pair
 
 RAISE_M = 0.10
+ON = AdapterConfig(lambda_mid_limb=10.0)  # the term on (0 = the paper is the default)
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +71,7 @@ def test_knees_rise_with_a_raised_seat(skel, foot_z) -> None:
     roles = roles_for(skel)
     user_pos = fk(skel, root, q)[0]
     assert limb_depth(Motion(skel, 120.0, root[None], q[None]), roles, pair.local).max() < 1e-3
-    cfg = AdapterConfig(limb_clearance=False)
+    cfg = ON.replace(limb_clearance=False)
     on = adapt_still(skel, root, q, pair, cfg).positions()[-1]
     off = adapt_still(skel, root, q, pair, cfg.replace(lambda_mid_limb=0.0)).positions()[-1]
     for k in roles.knee:
@@ -98,14 +99,14 @@ def _thigh_depth(pos: np.ndarray, roles, scene) -> float:
 def test_identical_room_keeps_the_user_pose(skel) -> None:
     root, q, box, _ = seated(skel, 0.09)
     pair = make_pair({"seat": box})
-    out = adapt_still(skel, root, q, pair, AdapterConfig()).positions()[-1]
+    out = adapt_still(skel, root, q, pair, ON).positions()[-1]
     np.testing.assert_allclose(out, fk(skel, root, q)[0], atol=1e-6)
 
 
 def test_compiled_and_numpy_paths_agree(skel) -> None:
     root, q, box, top = seated(skel, 0.09)
     pair = make_pair({"seat": box}, obj_tf={"seat": (0.3, (0.1, -0.05), (top + RAISE_M) / top)})
-    ad = Adapter(pair, skel, roles_for(skel), AdapterConfig())
+    ad = Adapter(pair, skel, roles_for(skel), ON)
     mt = ad.middles
     assert mt.compiled
     pos = fk(skel, root, q)[0]
@@ -120,7 +121,7 @@ def test_compiled_and_numpy_paths_agree(skel) -> None:
 
 
 def test_config_validates_the_middle_joint_keys() -> None:
-    assert AdapterConfig().lambda_mid_limb > 0 and AdapterConfig().delta_mid_limb > 0
+    assert AdapterConfig().lambda_mid_limb == 0.0 and AdapterConfig().delta_mid_limb > 0
     with pytest.raises(ConfigError, match="lambda_mid_limb"):
         AdapterConfig(lambda_mid_limb=-1.0)
     with pytest.raises(ConfigError, match="delta_mid_limb"):
