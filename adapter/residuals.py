@@ -182,7 +182,11 @@ def residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc):
 
 @njit(cache=True)
 def jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc):
-    """Jacobian Jm of the residuals at x; out and sc must hold ``residuals`` at this x."""
+    """Jacobian Jm of the residuals at x; out and sc must hold ``residuals`` at this x.
+
+    Jm must be 0 off the diagonal of its pose and temporal rows (allocated zero): only their
+    diagonal is written here.
+    """
     anc = chain.ancestor
     var_joints, use_trans = unk.joints, unk.use_trans
     pos, Rw = out.pos, out.Rw
@@ -190,7 +194,9 @@ def jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc):
     n = x.shape[0]
     n_pt, n_rc, n_cl = pts.joint.shape[0], rch.base.shape[0], clr.joint.shape[0]
     bhat, active, cl_p, cl_act = sc.bhat, sc.active, sc.cl_p, sc.cl_act
-    Jm.reshape(-1)[:] = 0.0  # flat: numba's 2-d slice assignment costs ~6 ns an element
+    # the point, reach and clearance rows (flat: numba's 2-d slice assignment costs ~6 ns an
+    # element); the pose and temporal rows are 0 off their diagonal (set below) from allocation
+    Jm.reshape(-1)[:(3 * n_pt + n_rc + n_cl) * n] = 0.0
     # translation columns: every point moves with u
     if use_trans:
         row = 0

@@ -181,18 +181,27 @@ def no_clearance():
 
 
 @njit(cache=True)
-def _normal_equations(Jc, rc, H, g):
-    """H = Jc^T Jc (n, n) and g = Jc^T rc (n,) by loops (BLAS costs more than the work here)."""
-    m, n = Jc.shape
+def _normal_equations(Jc, rc, m_dense, H, g):
+    """H = Jc^T Jc (n, n) and g = Jc^T rc (n,) by loops (BLAS costs more than the work here).
+
+    Rows from ``m_dense`` on are the pose and temporal rows (n each), diagonal: only their
+    diagonal products are added, in row order, so the sums are those over all rows.
+    """
+    n = Jc.shape[1]
     for i in range(n):
         s = 0.0
-        for k in range(m):
+        for k in range(m_dense):
+            s += Jc[k, i] * rc[k]
+        for k in (m_dense + i, m_dense + n + i):
             s += Jc[k, i] * rc[k]
         g[i] = s
         for j in range(i + 1):
             s = 0.0
-            for k in range(m):
+            for k in range(m_dense):
                 s += Jc[k, i] * Jc[k, j]
+            if j == i:
+                for k in (m_dense + i, m_dense + n + i):
+                    s += Jc[k, i] * Jc[k, i]
             H[i, j] = s
             H[j, i] = s
 
@@ -242,7 +251,7 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
                   np.zeros(n_rc, dtype=np.bool_), np.empty((n_cl, 3)),
                   np.zeros(n_cl, dtype=np.bool_), moved_joints(chain.ancestor, unk.joints))
     r = np.empty(m)
-    Jm = np.empty((m, n))
+    Jm = np.zeros((m, n))  # the pose and temporal rows stay 0 off their diagonal
     zero = np.zeros(n)
     start_pose(chain, unk, out)
     e0 = residuals(zero, chain, unk, pts, rch, clr, reg, out, r, sc)
@@ -269,7 +278,7 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
     H, g, L, dx = np.empty((n, n)), np.empty(n), np.empty((n, n)), np.empty(n)
     tol = lm.tol
     while it < lm.max_iter and cost > 0.0:
-        _normal_equations(Jc, rc, H, g)
+        _normal_equations(Jc, rc, m - 2 * n, H, g)
         gmax = 0.0
         hmax = 0.0
         for k in range(n):
