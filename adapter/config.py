@@ -149,10 +149,10 @@ class AdapterConfig:
     # on each limb's middle joint (knee, elbow) in the Sec. 7.3 stage, toward its F_O target of
     # the closest object, times the importance of the limb's own distance to that object
     # (adapter/limb_targets.py): a thigh on a raised seat rises with it, a forearm on a lowered
-    # top goes down with it. 0 = paper (knees and elbows get no targets), the default until
-    # README's demo table is regenerated with it: 10 measured (office, tps) raised seat +10 cm
-    # furniture pen. 0.014 -> 0.006 m, locomotion collisions 13 -> 0, contact recall kept.
-    lambda_mid_limb: float = 0.0
+    # top goes down with it. 0 = paper (knees and elbows get no targets). Default 10, measured
+    # (office, tps, default clip) 0 -> 10: raised seat +10 cm furniture pen. 0.014 -> 0.006 m,
+    # locomotion collisions 13 -> 0; table top -10 cm 0.017 -> 0.009 m, 43 -> 0; recall kept.
+    lambda_mid_limb: float = 10.0
     # Beyond the paper (issue #16): importance threshold (m) of those middle-joint terms, of the
     # gap between the limb's upper bone or middle joint and the object (bone surface to
     # surface): 1 resting on it, 0 from this gap on (cosine, Sec. 6's falloff). Tighter than
@@ -165,10 +165,10 @@ class AdapterConfig:
     # Beyond the paper (issue #16): the hand beyond the wrist, a capsule of this (radius,
     # length) (m) from the hand joint towards the fingers, kept out of the furniture with the
     # limb bones (its points keep the hand's world orientation, as the pass does); length 0
-    # leaves the hands out, the default for now. (0.018, 0.08) is the bench probe's hand
-    # (BodyShape.hand, hand_length): CMU 05_01 / 13_10 in the corridor pair 43 / 153 -> 26 / 60
-    # locomotion collision frames, jerk unchanged, office clip unchanged.
-    hand_capsule: tuple[float, float] = (0.018, 0.0)
+    # leaves the hands out. The default (0.018, 0.08) is the bench probe's hand (BodyShape.hand,
+    # hand_length): CMU corridor corpus (tps) 212 -> 88 locomotion collision frames (05_01 / 13_10
+    # 43 / 153 -> 26 / 60), jerk unchanged, contact recall kept, office clip without collisions.
+    hand_capsule: tuple[float, float] = (0.018, 0.08)
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0

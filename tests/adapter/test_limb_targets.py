@@ -24,7 +24,7 @@ from tests.adapter.limbs import RADII, lateral_forward, limb_depth
 from tests.adapter.rooms import make_pair
 
 RAISE_M = 0.10
-ON = AdapterConfig(lambda_mid_limb=10.0)  # the term on (0 = the paper is the default)
+ON = AdapterConfig(lambda_mid_limb=10.0)  # the term on (the default; 0 = the paper)
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_compiled_and_numpy_paths_agree(skel) -> None:
 
 
 def test_config_validates_the_middle_joint_keys() -> None:
-    assert AdapterConfig().lambda_mid_limb == 0.0 and AdapterConfig().delta_mid_limb > 0
+    assert AdapterConfig().lambda_mid_limb == 10.0 and AdapterConfig().delta_mid_limb > 0
     with pytest.raises(ConfigError, match="lambda_mid_limb"):
         AdapterConfig(lambda_mid_limb=-1.0)
     with pytest.raises(ConfigError, match="delta_mid_limb"):
