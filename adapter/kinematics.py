@@ -129,6 +129,18 @@ def right_jacobian_into(v0: float, v1: float, v2: float, out: np.ndarray) -> Non
     out[2, 1] = -a * v0 + b * v1 * v2
 
 
+@njit(cache=True, inline="always")
+def fk_joint_into(j: int, p: int, offsets: np.ndarray, Rl: np.ndarray, pos: np.ndarray,
+                  Rw: np.ndarray) -> None:
+    """Joint j's world position and rotation from its parent p's (one step of FK, in place)."""
+    for a in range(3):
+        pos[j, a] = (pos[p, a] + Rw[p, a, 0] * offsets[j, 0] + Rw[p, a, 1] * offsets[j, 1]
+                     + Rw[p, a, 2] * offsets[j, 2])
+        for b in range(3):
+            Rw[j, a, b] = (Rw[p, a, 0] * Rl[j, 0, b] + Rw[p, a, 1] * Rl[j, 1, b]
+                           + Rw[p, a, 2] * Rl[j, 2, b])
+
+
 @njit(cache=True)
 def fk_into(parents: np.ndarray, offsets: np.ndarray, root_pos: np.ndarray, Rl: np.ndarray,
             pos: np.ndarray, Rw: np.ndarray) -> None:
@@ -138,13 +150,7 @@ def fk_into(parents: np.ndarray, offsets: np.ndarray, root_pos: np.ndarray, Rl: 
         for b in range(3):
             Rw[0, a, b] = Rl[0, a, b]
     for j in range(1, parents.shape[0]):
-        p = parents[j]
-        for a in range(3):
-            pos[j, a] = (pos[p, a] + Rw[p, a, 0] * offsets[j, 0] + Rw[p, a, 1] * offsets[j, 1]
-                         + Rw[p, a, 2] * offsets[j, 2])
-            for b in range(3):
-                Rw[j, a, b] = (Rw[p, a, 0] * Rl[j, 0, b] + Rw[p, a, 1] * Rl[j, 1, b]
-                               + Rw[p, a, 2] * Rl[j, 2, b])
+        fk_joint_into(j, parents[j], offsets, Rl, pos, Rw)
 
 
 class KinematicModel:

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from adapter.kinematics import expmap_into, fk_into, right_jacobian_into
+from adapter.kinematics import expmap_into, fk_into, fk_joint_into, right_jacobian_into
 
 __all__ = ["Scratch", "copy_flat", "jacobian", "moved_joints", "pose_at", "residuals",
            "start_pose"]
@@ -113,12 +113,7 @@ def pose_at(x, chain, unk, out, sc):
                 for b in range(3):
                     Rw[j, a, b] = Rl[j, a, b]
             continue
-        for a in range(3):
-            pos[j, a] = (pos[p, a] + Rw[p, a, 0] * offsets[j, 0] + Rw[p, a, 1] * offsets[j, 1]
-                         + Rw[p, a, 2] * offsets[j, 2])
-            for b in range(3):
-                Rw[j, a, b] = (Rw[p, a, 0] * Rl[j, 0, b] + Rw[p, a, 1] * Rl[j, 1, b]
-                               + Rw[p, a, 2] * Rl[j, 2, b])
+        fk_joint_into(j, p, offsets, Rl, pos, Rw)
 
 
 @njit(cache=True)
