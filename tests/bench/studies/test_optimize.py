@@ -265,7 +265,10 @@ def test_sigkill_loses_only_the_trial_in_flight_and_a_rerun_resumes(tmp_path: Pa
         except Exception:  # noqa: BLE001 - the database may not exist yet
             ts = []
         complete = [t for t in ts if t.state.name == "COMPLETE"]
-        if len(complete) >= 2 and any(t.state.name == "RUNNING" for t in ts):
+        # kill inside a trial's cells: its parameters drawn and its cells named (a trial killed
+        # before it drew them has nothing to keep, and its retry draws afresh)
+        if len(complete) >= 2 and any(t.state.name == "RUNNING" and "cells" in t.user_attrs
+                                      for t in ts):
             break
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
