@@ -7,8 +7,12 @@ convex hull, as MuJoCo collides it). Floor depth per geom is max(0, -lowest poin
 for these primitives. Poses come from MuJoCo's kinematics (``geom_xpos`` / ``geom_xmat``); no
 contact is read, so the figures do not depend on the narrow phase of a MuJoCo release.
 
-Pairs are pruned by bounding spheres (MuJoCo's ``geom_rbound``), exact for the test: a pair whose
-spheres do not overlap cannot penetrate.
+Pairs are pruned by bounding spheres (MuJoCo's ``geom_rbound``), then by the signed distance of
+the avatar geom's centre, then by boxes in the furniture geom's frame (the avatar geom's bounding
+box there against the furniture geom's own): each test is exact, a pair it rules out cannot
+penetrate, so the depths are those of evaluating every pair; on a sweep cell's 2625 frames the
+boxes leave ~50 of ~9,500 capsule pairs to the golden-section search. The boxes also give
+:meth:`ExactDepth.separation`, a lower bound of a pair's distance for the probe's distance pass.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ from mjcf_scenes.penetration import (
     primitive_signed_distance,
     sphere_depth,
 )
+
+SEPARATION_TOL = 1e-9  # m: a pair is ruled out only when its boxes are this far apart (rounding)
 
 _KIND = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
          int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
@@ -47,6 +53,16 @@ class ExactDepth:
         self.avatar_kind = np.array(self.avatar_kind)
         self.avatar_size = model.geom_size[geom_ids].copy()
         self.avatar_rb = model.geom_rbound[geom_ids].copy()
+        # the avatar shapes as a box core ``ext`` (half-extents in the geom frame) dilated by
+        # ``rad``: a box is (size, 0), a capsule ((0, 0, half-length), radius), a sphere (0, r)
+        self.avatar_ext = np.zeros((len(geom_ids), 3))
+        self.avatar_rad = np.zeros(len(geom_ids))
+        for i, k in enumerate(self.avatar_kind):
+            if k == "box":
+                self.avatar_ext[i] = self.avatar_size[i]
+            else:
+                self.avatar_rad[i] = self.avatar_size[i, 0]
+                self.avatar_ext[i, 2] = self.avatar_size[i, 1] if k == "capsule" else 0.0
         furn = np.nonzero(geom_column >= 1)[0]
         kinds = []
         for g in furn:
@@ -65,12 +81,34 @@ class ExactDepth:
         self.furn_size = model.geom_size[furn].copy()
         self.furn_rb = model.geom_rbound[furn].copy()
         self.planes: dict[int, np.ndarray] = {}
+        # each furniture geom's bounding box in its own frame, corners lo, hi (m)
+        self.furn_hi = np.empty((len(furn), 3))
+        for j, g in enumerate(furn):
+            r, h = self.furn_size[j, 0], self.furn_size[j, 1]
+            self.furn_hi[j] = {"box": self.furn_size[j], "sphere": (r, r, r),
+                               "capsule": (r, r, h + r), "cylinder": (r, r, h),
+                               "mesh": (0.0, 0.0, 0.0)}[kinds[j]]
+        self.furn_lo = -self.furn_hi
         for j, g in enumerate(furn):
             if kinds[j] == "mesh":
                 mid = int(model.geom_dataid[g])
                 a, n = int(model.mesh_vertadr[mid]), int(model.mesh_vertnum[mid])
-                self.planes[j] = hull_planes(model.mesh_vert[a:a + n])  # geom frame
-                self.furn_rb[j] = float(np.linalg.norm(model.mesh_vert[a:a + n], axis=1).max())
+                verts = model.mesh_vert[a:a + n]
+                self.planes[j] = hull_planes(verts)  # geom frame
+                self.furn_rb[j] = float(np.linalg.norm(verts, axis=1).max())
+                self.furn_lo[j], self.furn_hi[j] = verts.min(axis=0), verts.max(axis=0)
+
+    def separation(self, c: np.ndarray, Rl: np.ndarray, g: np.ndarray, j: np.ndarray
+                   ) -> np.ndarray:
+        """(N,) gap (m) between the bounding box of avatar geom ``g`` and that of furniture geom
+        ``j`` along the axis of ``j``'s frame where it is widest (<= 0: the boxes overlap).
+
+        ``c`` (N, 3) the avatar geom's centre and ``Rl`` (N, 3, 3) its axes (columns), both in
+        ``j``'s frame; ``g``, ``j`` (N,) indices into the avatar geoms and ``self.furn``. A
+        lower bound of the distance between the two shapes and of their separation along any
+        of ``j``'s face normals; > 0 rules penetration out."""
+        e = np.einsum("nij,nj->ni", np.abs(Rl), self.avatar_ext[g]) + self.avatar_rad[g][:, None]
+        return np.maximum(self.furn_lo[j] - (c + e), (c - e) - self.furn_hi[j]).max(axis=1)
 
     def depths(self, gx: np.ndarray, gm: np.ndarray, n_objects: int) -> np.ndarray:
         """(n, G, n_objects) depth (m) of each avatar geom into each object.
@@ -99,10 +137,14 @@ class ExactDepth:
         if not len(keep):
             return out
         f, g, j, c, rot = f[keep], g[keep], j[keep], c[keep], rot[keep]
-        dep = np.zeros(len(f))
-        ak, fk = self.avatar_kind[g], self.furn_kind[j]
         R = gm[f, g].reshape(-1, 3, 3)
         Rl = np.einsum("nki,nkj->nij", rot, R)  # avatar axes in F's frame (columns)
+        keep = np.nonzero(self.separation(c, Rl, g, j) < SEPARATION_TOL)[0]
+        if not len(keep):
+            return out
+        f, g, j, c, Rl = f[keep], g[keep], j[keep], c[keep], Rl[keep]
+        dep = np.zeros(len(f))
+        ak, fk = self.avatar_kind[g], self.furn_kind[j]
         size_a, size_f = self.avatar_size[g], self.furn_size[j]
         for a_kind in ("sphere", "capsule", "box"):
             for f_kind in ("box", "sphere", "capsule", "cylinder", "mesh"):

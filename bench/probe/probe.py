@@ -43,6 +43,9 @@ class ProbeConfig:
     max_contacts_per_frame: int = 256
 
 
+DISTANCE_BOUND_TOL = 1e-6  # m: slack of the distance pass's lower bounds against MuJoCo's results
+
+
 class ProbeFrame(NamedTuple):
     """One frame's measurements (see ProbeResult for the meaning of each field)."""
 
@@ -328,7 +331,15 @@ class Probe:
         tt, ii, jj = np.nonzero((gap < dm) & ~covered)
         if not len(tt):
             return
-        lb = gap[tt, ii, jj]
+        # the boxes' gap in the furniture geom's frame is the tighter lower bound for boxes and
+        # thin legs (ExactDepth.separation); DISTANCE_BOUND_TOL absorbs MuJoCo's rounding
+        ex = self._exact
+        rot = ex.furn_rot[jj]
+        c = np.einsum("ni,nij->nj", centers[tt, ii] - ex.furn_pos[jj], rot)
+        Rl = np.einsum("nki,nkj->nij", rot, gm[tt, kl[ii]].reshape(-1, 3, 3))
+        lb = np.maximum(gap[tt, ii, jj], ex.separation(c, Rl, kl[ii], jj) - DISTANCE_BOUND_TOL)
+        near = np.nonzero(lb < dm)[0]
+        tt, ii, jj, lb = tt[near], ii[near], jj[near], lb[near]
         order = np.lexsort((lb, tt))  # by frame, nearest first: later pairs often skip
         g_key = self.avatar.geom_ids[kl].tolist()
         keys, cols, furn = keys.tolist(), cols.tolist(), furn.tolist()

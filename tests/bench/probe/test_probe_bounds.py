@@ -1,0 +1,133 @@
+"""The probe's pruning bounds (bench.probe.depth.ExactDepth.separation): a pair they rule out can
+neither penetrate nor be nearer than MuJoCo's distance says, so the pruned probe gives the numbers
+of the unpruned one (every pair measured)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from adapter.motion.roles import roles_for
+from bench.probe.depth import ExactDepth
+from bench.probe.probe import Probe
+
+XML = """
+<mujoco>
+  <asset>
+    <mesh name="wedge" vertex="0 -0.5 0  1 -0.5 0  0 -0.5 1  0 0.5 0  1 0.5 0  0 0.5 1"/>
+  </asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="5 5 0.1"/>
+    <body name="table" pos="0 0 0.75" euler="0 0 30">
+      <geom name="top" type="box" size="0.6 0.4 0.02"/>
+    </body>
+    <body name="wedge" pos="1.2 0 0.2">
+      <geom name="wedge" type="mesh" mesh="wedge"/>
+    </body>
+    <body name="stool" pos="-1 0 0.45">
+      <geom name="seat" type="cylinder" size="0.2 0.03"/>
+    </body>
+    <body name="ball" pos="0 1 0.5">
+      <geom name="ball" type="sphere" size="0.15"/>
+    </body>
+    <body name="cap" pos="0 -1 0.5" euler="40 0 0">
+      <geom name="cap" type="capsule" size="0.05 0.3"/>
+    </body>
+    <body name="p1" pos="0 0 3"><freejoint/>
+      <geom name="pcap" type="capsule" size="0.04 0.12" contype="2" conaffinity="1"/></body>
+    <body name="p2" pos="0 0 3"><freejoint/>
+      <geom name="pbox" type="box" size="0.1 0.05 0.035" contype="2" conaffinity="1"/></body>
+    <body name="p3" pos="0 0 3"><freejoint/>
+      <geom name="pball" type="sphere" size="0.06" contype="2" conaffinity="1"/></body>
+  </worldbody>
+</mujoco>
+"""
+FURNITURE = ("top", "wedge", "seat", "ball", "cap")
+PROBES = ("pcap", "pbox", "pball")
+
+
+@pytest.fixture(scope="module")
+def scene():
+    m = mujoco.MjModel.from_xml_string(XML)
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    col = np.full(m.ngeom, -1)
+    for k, name in enumerate(FURNITURE):
+        col[m.geom(name).id] = 1 + k
+    probes = np.array([m.geom(n).id for n in PROBES])
+    return m, d, ExactDepth(m, d, probes, col), probes
+
+
+def _pose(m, d, body: str, pos, quat) -> None:
+    a = m.jnt_qposadr[m.body_jntadr[m.body(body).id]]
+    d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = pos, quat
+
+
+def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
+    """Known answer: a vertical capsule (radius 0.04, half-length 0.12) centred 0.30 m above the
+    top face (z 0.77) of the table has its lowest point 0.14 m above it."""
+    m, d, ex, probes = scene
+    _pose(m, d, "p1", (0.0, 0.0, 0.77 + 0.30), (1, 0, 0, 0))
+    mujoco.mj_kinematics(m, d)
+    j = int(np.flatnonzero(ex.furn == m.geom("top").id)[0])
+    c = (d.geom_xpos[probes[0]] - ex.furn_pos[j]) @ ex.furn_rot[j]
+    Rl = ex.furn_rot[j].T @ d.geom_xmat[probes[0]].reshape(3, 3)
+    sep = ex.separation(c[None], Rl[None], np.array([0]), np.array([j]))[0]
+    assert sep == pytest.approx(0.30 - 0.16, abs=1e-12)
+    dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
+    assert dist == pytest.approx(0.14, abs=1e-9)
+
+
+def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
+    """Random poses of a capsule, a box and a ball around five furniture shapes (box, mesh,
+    cylinder, sphere, capsule): MuJoCo's distance is never below the separation, and a pair
+    with a positive separation has zero exact depth."""
+    m, d, ex, probes = scene
+    rng = np.random.default_rng(7)
+    G, J = len(probes), len(ex.furn)
+    checked = touching = 0
+    for _ in range(400):
+        centre = ex.furn_pos[rng.integers(J)] + rng.uniform(-0.5, 0.5, 3)
+        for b in ("p1", "p2", "p3"):
+            q = rng.normal(size=4)
+            _pose(m, d, b, centre + rng.uniform(-0.1, 0.1, 3), q / np.linalg.norm(q))
+        mujoco.mj_kinematics(m, d)
+        gx, gm = d.geom_xpos[probes][None], d.geom_xmat[probes][None]
+        depth = ex.depths(gx, gm, J)[0]
+        g, j = (a.ravel() for a in np.meshgrid(np.arange(G), np.arange(J), indexing="ij"))
+        rot = ex.furn_rot[j]
+        c = np.einsum("ni,nij->nj", gx[0, g] - ex.furn_pos[j], rot)
+        Rl = np.einsum("nki,nkj->nij", rot, gm[0, g].reshape(-1, 3, 3))
+        sep = ex.separation(c, Rl, g, j)
+        for gi, ji, s in zip(g, j, sep, strict=True):
+            dist = mujoco.mj_geomDistance(m, d, int(probes[gi]), int(ex.furn[ji]), 2.0, None)
+            assert dist >= min(s, 2.0) - 1e-12, (PROBES[gi], FURNITURE[ji], dist, s)  # capped
+            if s > 0:  # one geom per object here: the object's depth is this pair's
+                assert depth[gi, ex.furn_col[ji]] == 0.0
+            checked += 1
+            touching += dist < 0.0
+    assert checked == 400 * G * J and touching > 20  # the poses do reach inside the shapes
+
+
+@pytest.mark.parametrize("pair, side", [("office", "remote"), ("lounge", "local")])
+def test_pruned_probe_equals_every_pair_measured(cmu_dir, monkeypatch, pair, side):
+    """A real clip where the user's room is not the probed one (so it walks into furniture): the
+    probe's arrays with the box bounds equal those with no bound (every pair's depth computed,
+    every distance candidate sent to mj_geomDistance) within 1e-9 m."""
+    from bench.pipeline import load_clip, place_clip
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    scenes = load_pair(pair_dir(pair))
+    m = place_clip(load_clip(cmu_dir / "02_01.bvh"), scenes).motion
+    probe = Probe(getattr(scenes, side), m.skeleton, roles_for(m.skeleton))
+    fast = probe.measure_motion(m)
+    monkeypatch.setattr(ExactDepth, "separation",
+                        lambda self, c, Rl, g, j: np.full(len(c), -np.inf))
+    every = probe.measure_motion(m)
+    for f in ("depth", "key_dist", "lowest", "key_height", "contact_depth"):
+        np.testing.assert_allclose(getattr(fast, f), getattr(every, f), rtol=0, atol=1e-9,
+                                   err_msg=f)
+    assert fast.furniture_depth.max() > 0.01  # it penetrates somewhere
+    near = (fast.key_dist > 0.0) & (fast.key_dist < fast.distmax)
+    assert near.sum() > 100  # and the distance pass has work to do
