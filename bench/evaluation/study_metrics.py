@@ -11,18 +11,25 @@
   leaves its locomotion target F_P (``targets_P[0]``, xy) by more than ``ONSET_DEPARTURE_M``.
 - foot overlap (Fig. 16), fraction of frames: the two ankle joints closer than
   ``FOOT_OVERLAP_M`` horizontally; the avatar block also gets the excess over the user.
+
+What depends on the user alone (its facing directions, its root's distances to the local
+objects, its foot overlap) is computed once per process for the same content and reused
+(:func:`user_study`): every cell of a sweep's clip measures the same user in the same room.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from adapter.motion.rotations import quat_to_mat
-from adapter.motion.skeleton import Motion, Skeleton
+from adapter.motion.skeleton import POSITIONS_BLOCK_FRAMES, Motion, Skeleton
 from adapter.targets import forward_axis_local
+from bench.probe.cache import motion_key, scene_key
 
 ONSET_DEPARTURE_M = 0.01  # Fig. 11 metric: avatar root this far (xy) from F_P target = reacting
 APPROACH_NEAR_M = 0.5  # an approach ends at a minimum of the root-object distance below this
@@ -66,15 +73,53 @@ def angle_between_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(np.abs(np.arctan2(cross, dot)))
 
 
-def heading_errors_deg(user: Motion, avatar: Motion, floor_map: Any, root: int,
-                       hips: tuple[int, int]) -> np.ndarray:
-    """Per-frame heading error (F,) in degrees (module docstring); NaN where undefined."""
-    rest = rest_positions(user.skeleton)
+def facing_directions(motion: Motion, root: int, hips: tuple[int, int]) -> np.ndarray:
+    """Unit xy facing directions (F, 2) of a motion's root (the pelvis forward axis of
+    adapter.targets); NaN where it faces up or down."""
+    rest = rest_positions(motion.skeleton)
     fwd = forward_axis_local(rest[hips[0]], rest[hips[1]])
-    d_user = floor_directions(quat_to_mat(np.asarray(user.rotations[:, root], float)), fwd)
-    d_av = floor_directions(quat_to_mat(np.asarray(avatar.rotations[:, root], float)), fwd)
+    return floor_directions(quat_to_mat(np.asarray(motion.rotations[:, root], float)), fwd)
+
+
+def heading_errors_deg(user: Motion, avatar: Motion, floor_map: Any, root: int,
+                       hips: tuple[int, int], d_user: np.ndarray | None = None) -> np.ndarray:
+    """Per-frame heading error (F,) in degrees (module docstring); NaN where undefined.
+    ``d_user``: the user's :func:`facing_directions` if known."""
+    if d_user is None:
+        d_user = facing_directions(user, root, hips)
+    d_av = facing_directions(avatar, root, hips)
     d_map = mapped_directions(floor_map, np.asarray(user.root_pos, float), d_user)
     return angle_between_deg(d_av, d_map)
+
+
+def chain_positions(motion: Motion, joints: Sequence[int]) -> np.ndarray:
+    """World positions (F, len(joints), 3) m of some joints: adapter.motion.skeleton.fk on their
+    chains from the root only (each joint's arithmetic is fk's, so the values are those of
+    ``motion.positions()[:, joints]``), ``POSITIONS_BLOCK_FRAMES`` frames at a time. The feet
+    of a 31-joint CMU skeleton need 9 joints of FK, not 31."""
+    sk = motion.skeleton
+    keep = sorted({j for f in joints for j in sk.chain(int(f))})  # the root (0) comes first
+    col = {j: k for k, j in enumerate(keep)}
+    steps = []
+    for idx, par in sk.levels:
+        sel = [k for k, j in enumerate(idx.tolist()) if j in col]
+        if sel:
+            steps.append((np.array([col[int(idx[k])] for k in sel]),
+                          np.array([col[int(par[k])] for k in sel]), sk.offsets[idx[sel]]))
+    F, K, B = len(motion), len(keep), POSITIONS_BLOCK_FRAMES
+    out = np.empty((F, len(joints), 3))
+    want = [col[int(j)] for j in joints]
+    for s in range(0, F, B):
+        R_local = quat_to_mat(np.asarray(motion.rotations[s:s + B][:, keep], float))
+        n = len(R_local)
+        pos, rot = np.empty((n, K, 3)), np.empty((n, K, 3, 3))
+        pos[:, 0], rot[:, 0] = motion.root_pos[s:s + B], R_local[:, 0]
+        for ci, cp, off in steps:
+            Rp = rot[:, cp]
+            pos[:, ci] = pos[:, cp] + (Rp @ off[..., None])[..., 0]
+            rot[:, ci] = Rp @ R_local[:, ci]
+        out[s:s + n] = pos[:, want]
+    return out
 
 
 def turning_points(dist: np.ndarray, noise_m: float = APPROACH_NOISE_M
@@ -156,6 +201,41 @@ def _nanmean(v: Sequence[float] | np.ndarray) -> float | None:
     return float(a.mean()) if a.size else None
 
 
+@dataclass(frozen=True, eq=False)
+class UserStudy:
+    """The user's part of the study metrics: facing directions (F, 2), root-to-object signed
+    distances (F, n_objects) in the local room (None without objects) and foot overlap."""
+
+    d_user: np.ndarray
+    root_sd: np.ndarray | None
+    foot_overlap_frac: float
+
+
+_USER_STUDIES: OrderedDict[tuple, UserStudy] = OrderedDict()
+USER_STUDY_CACHE_SIZE = 4  # clips of a sweep in one worker
+
+
+def user_study(user: Motion, local: Any, roles: Any) -> UserStudy:
+    """:class:`UserStudy` of ``user`` in the ``local`` scene, once per process per content
+    (the motion's frames, the scene's MJCF, the roles): keys are content hashes, so a clip or
+    scene changed in place is measured anew."""
+    key = (motion_key(user), scene_key(local), repr(roles))
+    hit = _USER_STUDIES.get(key)
+    if hit is not None:
+        _USER_STUDIES.move_to_end(key)
+        return hit
+    names = tuple(local.object_names)
+    sd = None
+    if names:
+        sd = np.asarray(local.signed_distance(np.asarray(user.root_pos, float)), float)
+        sd = sd.reshape(len(user), len(names))
+    ov = float(foot_overlap(chain_positions(user, list(roles.foot))).mean())
+    hit = _USER_STUDIES[key] = UserStudy(facing_directions(user, roles.root, roles.hip), sd, ov)
+    while len(_USER_STUDIES) > USER_STUDY_CACHE_SIZE:
+        _USER_STUDIES.popitem(last=False)
+    return hit
+
+
 def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair: Any,
                   roles: Any, floor_map: Any) -> dict[str, dict[str, float | None]]:
     """``{"avatar": {...}, "user": {...}}`` blocks of the study metrics (module docstring).
@@ -165,21 +245,20 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
     no ``targets_P``: its departure from F_P is undefined), ``foot_overlap_frac`` and
     ``foot_overlap_excess_frac`` (avatar minus user); user: ``foot_overlap_frac``.
     """
-    he = heading_errors_deg(user, avatar, floor_map, roles.root, roles.hip)
+    us = user_study(user, pair.local, roles)
+    he = heading_errors_deg(user, avatar, floor_map, roles.root, roles.hip, us.d_user)
     tP = np.stack([np.asarray(d.targets_P[0], float) for d in diagnostics])
     dep = np.linalg.norm(np.asarray(avatar.root_pos, float)[:, :2] - tP[:, :2], axis=1)
     names = tuple(pair.local.object_names)
     has_targets = bool(np.isfinite(tP[:, :2]).any())  # a method without F_P targets: n/a
     if names and has_targets:
-        sd = np.asarray(pair.local.signed_distance(np.asarray(user.root_pos, float)), float)
         index = {n: i for i, n in enumerate(names)}
         closest = np.array([index.get(d.closest_object, -1) for d in diagnostics])
-        onsets = onset_distances(sd.reshape(len(user), len(names)), dep, closest)
+        onsets = onset_distances(us.root_sd, dep, closest)
     else:
         onsets = []
-    feet = list(roles.foot)
-    ov_user = float(foot_overlap(user.positions()[:, feet]).mean())
-    ov_av = float(foot_overlap(avatar.positions()[:, feet]).mean())
+    ov_user = us.foot_overlap_frac
+    ov_av = float(foot_overlap(chain_positions(avatar, list(roles.foot))).mean())
     return {
         "avatar": {
             "heading_error_mean_deg": _nanmean(he),
