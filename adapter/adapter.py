@@ -128,7 +128,7 @@ class Adapter:
         self.tips = Tips.of(km, self.joints.effectors)
         self.clearance = LimbClearance(cfg, km, roles, self.joints, self.remote_scene,
                                        self.local_scene)
-        self.ws = Workspace(km.n_joints, len(self.joints.spine_vars))
+        self.ws = Workspace(km, self.joints)
         self.blend = TemporalBlend(km.n_joints)
         self.guard = StreamGuard(km.n_joints, cfg.teleport_distance, cfg.teleport_accept,
                                  room=getattr(pair.local, "room", None))

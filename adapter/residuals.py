@@ -71,14 +71,14 @@ def moved_joints(anc, var_joints):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def start_pose(chain, unk, out):
     """out.Rl = Rl0 and its full FK at root0: the state ``pose_at`` updates incrementally."""
     copy_flat(out.Rl, unk.Rl0)
     fk_into(chain.parents, chain.offsets, unk.root0, out.Rl, out.pos, out.Rw)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pose_at(x, chain, unk, out, sc):
     """Apply x to the start pose: Rl_j = Rl0_j exp(v_j), then FK, into out.Rl/pos/Rw.
 
@@ -116,7 +116,7 @@ def pose_at(x, chain, unk, out, sc):
         fk_joint_into(j, p, offsets, Rl, pos, Rw)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc):
     """Pose at x (``pose_at``) and the residuals r; returns r . r (the energy)."""
     pose_at(x, chain, unk, out, sc)
@@ -175,7 +175,7 @@ def residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc):
     """Jacobian Jm of the residuals at x; out and sc must hold ``residuals`` at this x.
 

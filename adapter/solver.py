@@ -44,9 +44,9 @@ from adapter.residuals import (
     start_pose,
 )
 
-__all__ = ["Chain", "ClearanceTerms", "LMSettings", "LimbTerms", "PointTerms", "PoseBuffers",
-           "ReachTerms", "Regularisation", "Unknowns", "no_clearance", "solve_limbs",
-           "solve_lm", "solve_stage", "solve_stage_clear"]
+__all__ = ["Chain", "ClearanceTerms", "LMSettings", "LimbTerms", "LimbWork", "PointTerms",
+           "PoseBuffers", "ReachTerms", "Regularisation", "Unknowns", "limb_work", "lm_work",
+           "no_clearance", "solve_limbs", "solve_limbs_t", "solve_lm", "solve_stage", "solve_stage_clear"]
 
 
 class Unknowns(NamedTuple):
@@ -147,18 +147,47 @@ def solve_stage_clear(chain: Chain, unk: Unknowns, pts: PointTerms, rch: ReachTe
 
 def solve_limbs(chain: Chain, root: np.ndarray, limbs: LimbTerms, pose_sw: float,
                 temporal_sw: float, x: np.ndarray, x_prev: np.ndarray, lm: LMSettings,
-                Rl_b: np.ndarray, out: PoseBuffers, info: np.ndarray) -> None:
+                work: LimbWork, out: PoseBuffers, info: np.ndarray) -> None:
     """Sec. 7.3: the limbs one after the other (independent chains) in one compiled call.
 
     ``limbs`` holds each limb's two joints, end effector, the targets and square-root weights
     of its two point terms (E_o and E_f or the arm keep term) and of the middle joint's point
     term (beyond the paper, adapter.limb_targets); x / x_prev (L, 6) are warm
     starts (in/out) and previous solutions; limbs with active[k] False are skipped
-    (x[k] = 0). out.Rl is updated in place (out.info is scratch, Rl_b too); info (L, 3) per
-    limb.
+    (x[k] = 0). out.Rl is updated in place and out.pos/Rw must hold its FK at ``root`` on entry
+    (each limb starts from them, as ``start_pose`` would set them): on return they hold the FK
+    of the solved pose. out.info is not used; info (L, 3) per limb. ``work`` (``limb_work``)
+    holds every work array, so a call allocates nothing of size.
     """
-    _solve_limbs(tuple(chain), root, tuple(limbs), pose_sw, temporal_sw, x, x_prev, tuple(lm),
-                 Rl_b, tuple(out), info)
+    solve_limbs_t(tuple(chain), root, tuple(limbs), pose_sw, temporal_sw, x, x_prev, tuple(lm),
+                  tuple(work), tuple(out), info, np.zeros(3))
+
+
+class LimbWork(NamedTuple):
+    """The work arrays of ``solve_limbs``, allocated once (``limb_work``) and reused per frame."""
+
+    Rl0: np.ndarray          # (J, 3, 3) start rotations (only the varied joints are read)
+    moved: np.ndarray        # (M,) int64, each limb's ``moved_joints`` one after the other
+    moved_start: np.ndarray  # (L + 1,) int64, where limb k's run of ``moved`` starts
+    pt_joint: np.ndarray     # (3,) int64, the point terms of the limb being solved
+    pt_target: np.ndarray    # (3, 3) m
+    pt_sw: np.ndarray        # (3,)
+    root: np.ndarray         # (3,) Scratch.root
+    E: np.ndarray            # (3, 3) Scratch.E
+    Jr: np.ndarray           # (3, 3) Scratch.Jr
+    lm: tuple                # ``lm_work`` of a limb's 6 unknowns and 3 point terms
+
+
+def limb_work(chain: Chain, limb_joints: np.ndarray) -> LimbWork:
+    """``LimbWork`` for the limbs ``limb_joints`` (L, 2) of a skeleton (built once per adapter)."""
+    limb_joints = np.ascontiguousarray(limb_joints, dtype=np.int64)
+    moved = [moved_joints(chain.ancestor, limb_joints[k]) for k in range(len(limb_joints))]
+    start = np.cumsum([0] + [len(mk) for mk in moved]).astype(np.int64)
+    n = 3 * limb_joints.shape[1]
+    J = chain.parents.shape[0]
+    return LimbWork(np.zeros((J, 3, 3)), np.concatenate(moved).astype(np.int64), start,
+                    np.zeros(3, dtype=np.int64), np.zeros((3, 3)), np.zeros(3), np.zeros(3),
+                    np.zeros((3, 3)), np.zeros((3, 3)), lm_work(n, 3 * 3 + 2 * n))
 
 
 #: rad or m: the LM stops when a trial step is smaller than this in every component (a larger
@@ -180,7 +209,7 @@ def no_clearance():
     return (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)), e_v, e_v)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _normal_equations(Jc, rc, m_dense, H, g):
     """H = Jc^T Jc (n, n) and g = Jc^T rc (n,) by loops (BLAS costs more than the work here).
 
@@ -206,7 +235,7 @@ def _normal_equations(Jc, rc, m_dense, H, g):
             H[j, i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _damped_step(H, g, mu, L, dx):
     """dx = -(H + mu I)^-1 g by Cholesky (L (n, n) scratch); False if not positive definite."""
     n = g.shape[0]
@@ -235,11 +264,23 @@ def _damped_step(H, g, mu, L, dx):
 
 
 @njit(cache=True)
+def lm_work(n, m):
+    """The work arrays of one LM solve of n unknowns and m residual rows, as ``_lm_core`` takes
+    them: r (m,), Jm (m, n), zero (n,), cur (n,), Jc (m, n), rc (m,), trial (n,), H (n, n),
+    g (n,), L (n, n), dx (n,). Jm and Jc are allocated zero (their pose and temporal rows stay 0
+    off the diagonal however often they are reused) and zero stays 0."""
+    return (np.empty(m), np.zeros((m, n)), np.zeros(n), np.empty(n), np.zeros((m, n)),
+            np.empty(m), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((n, n)),
+            np.empty(n))
+
+
+@njit(cache=True)
 def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
     """The LM loop of ``solve_stage_clear`` on the term groups as plain tuples in the order of
     the NamedTuples' fields (or the NamedTuples): for compiled callers (adapter.stages).
 
-    A trial step costs its residuals only; the Jacobian is computed where a step is accepted.
+    Allocates the solve's work arrays and sets the start pose (with its full FK), then
+    ``_lm_core``.
     """
     chain, unk, pts, rch = Chain(*chain_t), Unknowns(*unk_t), PointTerms(*pts_t), ReachTerms(*rch_t)
     clr, reg, lm, out = (ClearanceTerms(*clr_t), Regularisation(*reg_t), LMSettings(*lm_t),
@@ -250,16 +291,27 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
     sc = Scratch(np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.zeros((n_rc, 3)),
                   np.zeros(n_rc, dtype=np.bool_), np.empty((n_cl, 3)),
                   np.zeros(n_cl, dtype=np.bool_), moved_joints(chain.ancestor, unk.joints))
-    r = np.empty(m)
-    Jm = np.zeros((m, n))  # the pose and temporal rows stay 0 off their diagonal
-    zero = np.zeros(n)
     start_pose(chain, unk, out)
+    _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, lm_work(n, m))
+
+
+@njit(cache=True)
+def _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, wk):
+    """The LM iterations (NamedTuple groups, Scratch sc, ``lm_work`` wk sized for this problem)
+    from the start pose already in out (out.pos/Rw its FK, out.Rl = Rl0 at every varied joint).
+
+    A trial step costs its residuals only; the Jacobian is computed where a step is accepted.
+    """
+    r, Jm, zero, cur, Jc, rc, trial, H, g, L, dx = wk
+    n = x.shape[0]
+    m = r.shape[0]
     e0 = residuals(zero, chain, unk, pts, rch, clr, reg, out, r, sc)
     jacobian(zero, chain, unk, pts, rch, clr, reg, out, Jm, sc)
-    cur = zero.copy()
+    for k in range(n):
+        cur[k] = 0.0
     cost = e0
-    Jc = Jm.copy()
-    rc = r.copy()
+    copy_flat(Jc, Jm)
+    copy_flat(rc, r)
     warm = False
     for k in range(n):
         if x[k] != 0.0:
@@ -268,14 +320,13 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
         ew = residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc)
         if ew < cost:
             jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc)
-            cur[:] = x
+            for k in range(n):
+                cur[k] = x[k]
             cost = ew
             copy_flat(Jc, Jm)
-            rc[:] = r
+            copy_flat(rc, r)
     mu = -1.0
     it = 0
-    trial = np.empty(n)
-    H, g, L, dx = np.empty((n, n)), np.empty(n), np.empty((n, n)), np.empty(n)
     tol = lm.tol
     while it < lm.max_iter and cost > 0.0:
         _normal_equations(Jc, rc, m - 2 * n, H, g)
@@ -315,14 +366,15 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
             break
         jacobian(trial, chain, unk, pts, rch, clr, reg, out, Jm, sc)
         decrease = cost - c_new
-        cur[:] = trial
+        copy_flat(cur, trial)
         cost = c_new
         copy_flat(Jc, Jm)
-        rc[:] = r
+        copy_flat(rc, r)
         mu = max(mu * 0.3, 1e-12)
         if decrease <= tol * (1.0 + cost):
             break
-    x[:] = cur
+    for k in range(n):
+        x[k] = cur[k]
     pose_at(cur, chain, unk, out, sc)
     out.info[0] = it
     out.info[1] = e0
@@ -330,31 +382,48 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
 
 
 @njit(cache=True)
-def _solve_limbs(chain, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm, Rl_b, out_t, info):
-    """The loop of ``solve_limbs`` (groups as tuples, named again here)."""
-    limbs, out = LimbTerms(*limbs_t), PoseBuffers(*out_t)
-    pt_joint = np.empty(3, dtype=np.int64)
-    pt_target = np.empty((3, 3))
-    pt_sw = np.empty(3)
+def solve_limbs_t(chain_t, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm_t, work_t, out_t,
+                  info, total):
+    """``solve_limbs`` on the groups as plain tuples (named again here), for callers that keep
+    them as tuples (adapter.stages: no conversion per frame); total (3,) = info summed over the
+    limbs (iterations, energy at x = 0, at the solution)."""
+    chain, limbs, lm, out = Chain(*chain_t), LimbTerms(*limbs_t), LMSettings(*lm_t), PoseBuffers(*out_t)
+    w = LimbWork(*work_t)
     e_v = np.zeros(0)
-    no_reach = (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), e_v, e_v)
-    no_clear = (np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)), e_v, e_v)
+    e_p = np.zeros((0, 3))
+    e_b = np.zeros(0, dtype=np.bool_)
+    rch = ReachTerms(np.zeros(0, dtype=np.int64), e_p, e_v, e_v)
+    clr = ClearanceTerms(np.zeros(0, dtype=np.int64), e_p, e_p, e_v, e_v)
+    pts = PointTerms(w.pt_joint, w.pt_target, w.pt_sw)
     for k in range(limbs.joints.shape[0]):
         if not limbs.active[k]:
-            x[k, :] = 0.0
-            info[k, :] = 0.0
+            for a in range(x.shape[1]):
+                x[k, a] = 0.0
+            for a in range(info.shape[1]):
+                info[k, a] = 0.0
             continue
-        copy_flat(Rl_b, out.Rl)
-        pt_joint[0] = limbs.effectors[k]
-        pt_joint[1] = limbs.effectors[k]
-        pt_joint[2] = limbs.joints[k, 1]
+        # the start pose is out as it stands (its FK too: the limbs are disjoint chains, each
+        # solve leaves the FK of its solution); Rl0 is read at the varied joints only
+        for i in range(limbs.joints.shape[1]):
+            j = limbs.joints[k, i]
+            for a in range(3):
+                for b in range(3):
+                    w.Rl0[j, a, b] = out.Rl[j, a, b]
+        w.pt_joint[0] = limbs.effectors[k]
+        w.pt_joint[1] = limbs.effectors[k]
+        w.pt_joint[2] = limbs.joints[k, 1]
         for a in range(3):
-            pt_target[0, a] = limbs.targets[k, 0, a]
-            pt_target[1, a] = limbs.targets[k, 1, a]
-            pt_target[2, a] = limbs.mid_target[k, a]
-        pt_sw[0], pt_sw[1], pt_sw[2] = limbs.sw[k, 0], limbs.sw[k, 1], limbs.mid_sw[k]
-        xk = x[k].copy()
-        solve_lm(chain, (root, Rl_b, limbs.joints[k], False), (pt_joint, pt_target, pt_sw),
-                 no_reach, no_clear, (pose_sw, temporal_sw, x_prev[k].copy()), lm, xk, out_t)
-        x[k, :] = xk
-        info[k, :] = out.info
+            w.pt_target[0, a] = limbs.targets[k, 0, a]
+            w.pt_target[1, a] = limbs.targets[k, 1, a]
+            w.pt_target[2, a] = limbs.mid_target[k, a]
+        w.pt_sw[0], w.pt_sw[1], w.pt_sw[2] = limbs.sw[k, 0], limbs.sw[k, 1], limbs.mid_sw[k]
+        sc = Scratch(w.root, w.E, w.Jr, e_p, e_b, e_p, e_b,
+                     w.moved[w.moved_start[k]:w.moved_start[k + 1]])
+        _lm_core(chain, Unknowns(root, w.Rl0, limbs.joints[k], False), pts, rch, clr,
+                 Regularisation(pose_sw, temporal_sw, x_prev[k]), lm, x[k],
+                 PoseBuffers(out.Rl, out.pos, out.Rw, info[k]), sc, w.lm)
+    for a in range(info.shape[1]):
+        s = 0.0
+        for k in range(info.shape[0]):
+            s += info[k, a]
+        total[a] = s

@@ -24,7 +24,7 @@ from numba import njit
 
 from adapter.config import AdapterConfig
 from adapter.kinematics import KinematicModel, fk_into
-from adapter.solver import LimbTerms, LMSettings, PoseBuffers, no_clearance, solve_limbs, solve_lm
+from adapter.solver import PoseBuffers, limb_work, no_clearance, solve_limbs_t, solve_lm
 from adapter.targets import forward_axis_local
 
 LIMB_NAMES = ("lhand", "rhand", "lfoot", "rfoot")  # limbs named by their end effector
@@ -87,13 +87,15 @@ class Workspace:
     ``x_root`` (3,), ``x_spine`` (3 per spine variable), ``x_limb`` (4, 6), the limb clearance
     correction ``x_clear`` (4, 6) (adapter.clearance); the limb stage's
     ``limb_targets`` (4, 2, 3), ``limb_sw`` (4, 2), ``mid_target`` (4, 3), ``mid_sw`` (4,),
-    ``limb_active`` (4,), ``limb_info`` (4, 3).
+    ``limb_active`` (4,), ``limb_info`` (4, 3), ``limb_total`` (3,) (its sum over the limbs),
+    ``x_limb_prev`` (4, 6) (the warm starts the limb stage began from) and ``limb_work`` (the
+    limb solver's work arrays, adapter.solver.limb_work, as a plain tuple).
     ``out`` / ``out_limb`` name the solver's output buffers (Rl, pos, Rw, info / scratch info);
     ``Rz`` (3, 3) the yaw of M_init, ``root1`` (3,) the root stage's solution (m).
     """
 
-    def __init__(self, n_joints: int, n_spine_vars: int) -> None:
-        J = n_joints
+    def __init__(self, km: KinematicModel, joints: BodyJoints) -> None:
+        J = km.n_joints
         self.Rl_user = np.empty((J, 3, 3))
         self.pos_user = np.empty((J, 3))
         self.Rw_user = np.empty((J, 3, 3))
@@ -114,15 +116,19 @@ class Workspace:
         self.empty_v = np.zeros(0)
         self.empty_p = np.zeros((0, 3))
         self.x_root = np.zeros(3)
-        self.x_spine = np.zeros(3 * n_spine_vars)
+        self.x_spine = np.zeros(3 * len(joints.spine_vars))
         self.x_limb = np.zeros((4, 6))
+        self.x_limb_prev = np.zeros((4, 6))  # the limb stage's warm starts (previous frame)
         self.x_clear = np.zeros((4, 6))  # limb clearance correction (adapter.clearance)
         self.clear_started = False  # a clearance pass ran since the last reset (rate limit on)
         self.Rz = np.eye(3)  # the yaw rotation of M_init (initial_pose)
         self.root1 = np.zeros(3)  # the root position solved by the root stage
         self.out = PoseBuffers(self.Rl, self.pos, self.Rw, self.info)
         self.out_limb = PoseBuffers(self.Rl, self.pos, self.Rw, np.zeros(3))
+        self.out_limb_t = tuple(self.out_limb)
         self.out_t = tuple(self.out)  # as the compiled stages take it (plain tuple: fast dispatch)
+        self.limb_work = tuple(limb_work(km.chain, joints.limb_joints))  # solve_limbs' work
+        self.limb_total = np.zeros(3)  # the limb stage's info summed over the limbs
 
     def clear_warm_starts(self) -> None:
         """Forget the previous frame's solutions (a new stream, or a teleport accepted)."""
@@ -271,37 +277,39 @@ def limb_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
     MiddleTargets that read this frame's user pose) adds a point term on each knee and elbow
     and moves the foot's E_f (the arm's keep) target with it.
     Returns (energy before, after), the LM iterations summed over the limbs, and the warm
-    starts the stage began from (the clearance pass reuses them).
+    starts the stage began from (ws.x_limb_prev; the clearance pass reuses them).
     ws.Rl/pos/Rw hold the solved pose; the limb terms stay in ws.limb_targets/limb_sw.
     """
     use_o = 1.0 if cfg.use_Eo else 0.0
-    reg = math.sqrt(cfg.lambda_p_limb)
     tgt, sw, active = ws.limb_targets, ws.limb_sw, ws.limb_active
     _limb_terms_into(km.parents, km.offsets, root1, ws.Rl, ws.pos, ws.Rw, joints.effectors, omega,
                      targets_P, targets_O, use_o * cfg.lambda_o_limb, cfg.lambda_f, cfg.use_Ef,
-                     cfg.keep_user_pose, tmp, ws.x_limb, tgt, sw, active)
+                     cfg.keep_user_pose, tmp, ws.x_limb, ws.x_limb_prev, tgt, sw, active)
     if mid is not None:  # beyond the paper: knees and elbows (adapter.limb_targets)
         mid.fill(ws.pos, tgt, ws.mid_target, ws.mid_sw)
         active |= ws.mid_sw > 0
     else:
         ws.mid_sw[:] = 0.0
-    linfo = ws.limb_info
-    x_limb_prev = ws.x_limb.copy()
-    solve_limbs(km.chain, root1, LimbTerms(joints.limb_joints, joints.effectors, tgt, sw, active,
-                                          ws.mid_target, ws.mid_sw),
-                reg, tmp, ws.x_limb, x_limb_prev, LMSettings(cfg.max_iter_limb, cfg.solver_tol),
-                ws.Rl_b, ws.out_limb, linfo)
-    fk_into(km.parents, km.offsets, root1, ws.Rl, ws.pos, ws.Rw)
-    energy = (float(linfo[:, 1].sum()), float(linfo[:, 2].sum()))
-    return energy, int(linfo[:, 0].sum()), x_limb_prev
+    # ws.pos/Rw hold the FK of ws.Rl at root1 (_limb_terms_into): the solve starts from it and
+    # leaves the FK of its solution there
+    solve_limbs_t(km.chain_t, root1, (joints.limb_joints, joints.effectors, tgt, sw, active,
+                                     ws.mid_target, ws.mid_sw),
+                  math.sqrt(cfg.lambda_p_limb), tmp, ws.x_limb, ws.x_limb_prev,
+                  (cfg.max_iter_limb, cfg.solver_tol), ws.limb_work, ws.out_limb_t, ws.limb_info,
+                  ws.limb_total)
+    it, e_before, e_after = ws.limb_total.tolist()
+    return (e_before, e_after), int(it), ws.x_limb_prev
 
 
 @njit(cache=True)
 def _limb_terms_into(parents, offsets, root1, Rl, pos, Rw, effectors, omega, tP, tO, lam_o,
-                     lam_f, use_Ef, keep_user_pose, tmp, x_limb, tgt, sw, active):
+                     lam_f, use_Ef, keep_user_pose, tmp, x_limb, x_limb_prev, tgt, sw, active):
     """FK of the pose Rl at root1 into pos/Rw, then the point terms of each limb (``limb_stage``):
-    tgt (4, 2, 3), sw (4, 2), active (4,)."""
+    tgt (4, 2, 3), sw (4, 2), active (4,); x_limb_prev = x_limb (the warm starts)."""
     fk_into(parents, offsets, root1, Rl, pos, Rw)
+    for k in range(x_limb.shape[0]):
+        for a in range(x_limb.shape[1]):
+            x_limb_prev[k, a] = x_limb[k, a]
     for k in range(effectors.shape[0]):
         w = omega[k + 1]
         tgt[k, 0] = tO[k + 1]
