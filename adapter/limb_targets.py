@@ -7,20 +7,26 @@ moved: on a seat raised by h the hips rise by h with the seat and the knees stay
 cut the seat's front edge (3 cm at h = 10 cm with the limb clearance off). Here the middle
 joint m of each limb (ball joint b, end effector e) gets a point term in the limb stage,
 
-    lambda_mid_limb omega_m |p_m - t_m|^2,   t_m = p_b + F_Oc(u_m) - F_Oc(u_b),
+    lambda_mid_limb omega_m |p_m - t_m|^2,   t_m = p_b + l_b d_b,
+    d_b = (F_Oc(u_m) - F_Oc(u_b)) / |F_Oc(u_m) - F_Oc(u_b)|,   l_b = |u_m - u_b|,
 
-the upper bone as the closest object's map F_O (Eq. 8) carries the user's (u) from the
-avatar's ball joint p_b: the bone keeps its place relative to the object (it rises with a
-raised seat, goes down with a lowered top, turns with a turned piece), and its target is
-consistent with the bone's length whatever the root stage did (a root that followed the seat
-only partly does not stretch the limb). In an identical room it is the avatar's own pose.
+the upper bone's direction as the closest object's map F_O (Eq. 8) carries the user's (u),
+laid from the avatar's ball joint p_b at the bone's own length l_b: the bone keeps its
+attitude relative to the object (it rises with a raised seat, goes down with a lowered top,
+turns with a turned piece), and its target is reachable whatever the root stage did (a root
+that followed the seat only partly does not stretch the limb) and whatever the map does to
+lengths (a map that shrinks the object, as a smaller room's affine or TPS map does, would pull
+a knee toward its hip by the shrink and the foot through the floor: 2 cm at -20 % with the
+affine map, measured before this form). In an identical room it is the avatar's own pose.
 
 The importance is that of Sec. 6 taken of the limb's distance to c rather than the joint's:
 
     omega_m = omega(min_i (sd_c(q_i) - r_i), delta_ee),
 
 q_i the midpoint of the upper bone and the middle joint, r_i the bone radii (``limb_radii``),
-so a thigh resting on a seat has omega_m = 1 although its knee is 20 cm past the seat's edge.
+so a thigh resting on a seat has omega_m = 1 although its knee is 20 cm past the seat's edge;
+a leg counts only as much as its thigh lies on top of the object (ON_TOP_NZ): standing or
+stepping beside a table, the knee is the limb IK's to bend.
 The lower bone does not count: a shin brushing a chair's front while the user steps in front of
 it would otherwise give the knee the seat's map (on a raised seat: the knee lifted mid-step,
 the thigh into the seat's edge; measured 1.6 cm). omega_m is continuous in the pose (a minimum
@@ -39,7 +45,8 @@ the user stands or steps on stays where E_f puts it, a seated user's feet rise w
 Glossary: ``ball``, ``mid``, ``eff`` (4,) joint indices of each limb in LIMB_NAMES order
 (lhand, rhand, lfoot, rfoot); ``radii`` (4, 2) m of the two sample points; ``pos`` (J, 3) the
 user's joint positions, ``pos_avatar`` (J, 3) the avatar's before the limb stage; ``omega``
-(4,), ``bone`` (4, 3) m = F_O(u_m) - F_O(u_b), ``floor_P`` (4, 3) m = F_P(u_m), ``follow`` (4,).
+(4,), ``targets`` (4, 3) m = F_O(u_m), ``ball_O`` (4, 3) m = F_O(u_b), ``bone_len`` (4,) m =
+l_b, ``floor_P`` (4, 3) m = F_P(u_m), ``follow`` (4,).
 """
 
 from __future__ import annotations
@@ -111,10 +118,14 @@ class MiddleTargets:
         self.falloff = cfg.falloff
         self.omega = np.zeros(4)
         self.targets = np.zeros((4, 3))
+        self.ball_O = np.zeros((4, 3))
+        self.bone_len = np.zeros(4)
+        self._t = np.zeros((4, 3))  # t_m of the avatar's pose (fill)
         self.floor_P = np.zeros((4, 3))
         self.follow = np.zeros(4)
         self._u_mid = np.zeros((4, 3))  # the user's middle joints and feet of this frame
         self._u_eff = np.zeros((2, 3))
+        self._u_dir = np.zeros((4, 3))  # the user's upper-bone directions
         self._floor_z = float(local.floor_z)
         self._params: list[tuple] | None = None
         self._floor: tuple = ()
@@ -147,9 +158,20 @@ class MiddleTargets:
         self.follow[:2] = self.omega[:2]
         on_top = np.clip((self._up - ON_TOP_NZ[0]) / (ON_TOP_NZ[1] - ON_TOP_NZ[0]), 0.0, 1.0)
         self.follow[2:] = importance(gap[2:, 0], self.delta, self.falloff) * on_top
+        # a leg whose foot the user has on the floor is the limb IK's to bend unless its thigh
+        # lies on top of the object (a seat): with the foot held on the floor and both bone
+        # lengths fixed, a knee target can only sink the foot (a table top 10 cm lower over a
+        # standing user's thighs: toes 2.7 cm into the floor). Continuous in the ankle height
+        # through PLANTED_Z_M
+        z = pos[self.eff[2:], 2] - self._floor_z
+        planted = np.clip((PLANTED_Z_M[1] - z) / (PLANTED_Z_M[1] - PLANTED_Z_M[0]), 0.0, 1.0)
+        self.omega[2:] *= np.maximum(on_top, 1.0 - planted)
         self.floor_P[:, 2] = pos[self.mid, 2]  # F_P keeps the height (Sec. 5.1)
         self._u_mid[:] = pos[self.mid]
         self._u_eff[:] = pos[self.eff[2:]]
+        u_bone = self._u_mid - pos[self.ball]
+        self.bone_len[:] = np.linalg.norm(u_bone, axis=1)
+        self._u_dir[:] = u_bone / np.maximum(self.bone_len, 1e-12)[:, None]
         return self
 
     def fill(self, pos_avatar: np.ndarray, limb_targets: np.ndarray, target: np.ndarray,
@@ -161,7 +183,13 @@ class MiddleTargets:
         if not self.on or not np.any(self.omega > 0):
             sw[:] = 0.0
             return
-        t, placed = self.targets, pos_avatar[self.mid]
+        t, placed = self._t, pos_avatar[self.mid]
+        bone = self.targets - self.ball_O
+        n = np.linalg.norm(bone, axis=1)
+        ok = n > 1e-9  # a degenerate map keeps the user's bone direction
+        d = np.where(ok[:, None], bone / np.where(ok, n, 1.0)[:, None], self._u_dir)
+        np.multiply(d, self.bone_len[:, None], out=t)
+        t += pos_avatar[self.ball]
         np.add(placed, self.omega[:, None] * (t - placed), out=target)
         np.sqrt(self.lam * self.omega, out=sw)
         f = self.follow
@@ -185,24 +213,26 @@ class MiddleTargets:
             self._ks[0] = c
             _middle_kernel(pos, self.ball, self.mid, self.radii, self.local.geoms, self._ks,
                            S, W, A, a0, kr, Sf, Wf, Af, a0f, krf, NORMAL_STEP_M, self._sd,
-                           self._gap, self.targets, self.floor_P, self._up)
+                           self._gap, self.targets, self.ball_O, self.floor_P, self._up)
             return self._gap
         P = sample_points(pos, self.ball, self.mid)
         obj = self.local.objects[c]
         sd_all = np.asarray(obj.signed_distance(P), float)
         self._up[:] = surface_normals(obj, P[2:4], sd_all[2:4], NORMAL_STEP_M)[:, 2]
         sd = sd_all.reshape(2, 4).T
-        self.targets[:] = np.asarray(self.mapping.objects[self.names[c]].map(pos[self.mid]),
-                                     dtype=float)
+        m = self.mapping.objects[self.names[c]]
+        self.targets[:] = np.asarray(m.map(pos[self.mid]), dtype=float)
+        self.ball_O[:] = np.asarray(m.map(pos[self.ball]), dtype=float)
         self.floor_P[:] = np.asarray(self.mapping.floor.map(pos[self.mid]), dtype=float)
         return sd - self.radii
 
 
 @njit(cache=True)
 def _middle_kernel(pos, ball, mid, radii, G, ks, S, W, A, a0, kr, Sf, Wf, Af, a0f, krf, h, sd,
-                   gap, targets, floor_P, up):
-    """``MiddleTargets._gaps_and_maps``'s compiled path: gap (4, 2), the F_O targets (4, 3)
-    and the F_P images floor_P (4, 3) (x, y) filled, and up (2,) the normals' z at the legs'
+                   gap, targets, ball_O, floor_P, up):
+    """``MiddleTargets._gaps_and_maps``'s compiled path: gap (4, 2), the F_O images of the
+    middle joints (targets, 4, 3) and of the ball joints (ball_O, 4, 3), the F_P images
+    floor_P (4, 3) (x, y) filled, and up (2,) the normals' z at the legs'
     upper-bone midpoints (step h m; sd (8, 1) scratch)."""
     P = np.empty((8, 3))
     for k in range(4):
@@ -210,6 +240,7 @@ def _middle_kernel(pos, ball, mid, radii, G, ks, S, W, A, a0, kr, Sf, Wf, Af, a0
             P[k, a] = pos[ball[k], a]
             P[4 + k, a] = pos[mid[k], a]
     tps_map_into(P[4:], S, W, A, a0, kr, targets)
+    tps_map_into(P[:4], S, W, A, a0, kr, ball_O)
     tps_map_into(P[4:], Sf, Wf, Af, a0f, krf, floor_P)
     for k in range(4):
         for a in range(3):
