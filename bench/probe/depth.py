@@ -100,15 +100,20 @@ class ExactDepth:
 
     def separation(self, c: np.ndarray, Rl: np.ndarray, g: np.ndarray, j: np.ndarray
                    ) -> np.ndarray:
-        """(N,) gap (m) between the bounding box of avatar geom ``g`` and that of furniture geom
-        ``j`` along the axis of ``j``'s frame where it is widest (<= 0: the boxes overlap).
+        """(N,) distance (m) between the bounding box of avatar geom ``g`` and that of furniture
+        geom ``j``, both boxes in ``j``'s frame; when they overlap, minus their least overlap
+        along an axis (<= 0).
 
         ``c`` (N, 3) the avatar geom's centre and ``Rl`` (N, 3, 3) its axes (columns), both in
         ``j``'s frame; ``g``, ``j`` (N,) indices into the avatar geoms and ``self.furn``. A
-        lower bound of the distance between the two shapes and of their separation along any
-        of ``j``'s face normals; > 0 rules penetration out."""
+        lower bound of the distance between the two shapes (each lies in its box); > 0 rules
+        penetration out."""
         e = np.einsum("nij,nj->ni", np.abs(Rl), self.avatar_ext[g]) + self.avatar_rad[g][:, None]
-        return np.maximum(self.furn_lo[j] - (c + e), (c - e) - self.furn_hi[j]).max(axis=1)
+        gap = np.maximum(self.furn_lo[j] - (c + e), (c - e) - self.furn_hi[j])
+        out = gap.max(axis=1)
+        apart = np.nonzero(out > 0.0)[0]
+        out[apart] = np.linalg.norm(np.maximum(gap[apart], 0.0), axis=1)
+        return out
 
     def depths(self, gx: np.ndarray, gm: np.ndarray, n_objects: int) -> np.ndarray:
         """(n, G, n_objects) depth (m) of each avatar geom into each object.

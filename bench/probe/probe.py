@@ -43,7 +43,7 @@ class ProbeConfig:
     max_contacts_per_frame: int = 256
 
 
-DISTANCE_BOUND_TOL = 1e-6  # m: slack of the distance pass's lower bounds against MuJoCo's results
+DISTANCE_BOUND_TOL = 1e-5  # m: slack of the distance pass's lower bounds against MuJoCo's results
 
 
 class ProbeFrame(NamedTuple):
@@ -316,8 +316,10 @@ class Probe:
         ``gx`` / ``gm`` (n, G, 3 | 9): the avatar geom poses of the chunk's frames from
         :meth:`_play`, copied back into ``data`` (mj_geomDistance reads only the two geoms'
         poses; the furniture never moves), so no frame is run through the kinematics twice.
-        Pairs go frame by frame, nearest first, each skipped when its bounding-sphere gap cannot
-        beat the best distance found so far."""
+        Pairs go by frame, key joint and object, nearest first by a lower bound of their distance
+        (bounding spheres, :meth:`ExactDepth.separation`); a group stops at the first pair whose
+        bound cannot beat the best distance found so far. The result, the least distance of the
+        group, does not depend on the order: a skipped pair's distance is at least its bound."""
         m, d = self.model, self.data
         kl, furn = self._key_local, self._furn
         dm = self.config.distmax
@@ -331,31 +333,44 @@ class Probe:
         tt, ii, jj = np.nonzero((gap < dm) & ~covered)
         if not len(tt):
             return
-        # the boxes' gap in the furniture geom's frame is the tighter lower bound for boxes and
-        # thin legs (ExactDepth.separation); DISTANCE_BOUND_TOL absorbs MuJoCo's rounding
+        # the distance of the bounding boxes in the furniture geom's frame is the tighter lower
+        # bound for boxes and thin legs (ExactDepth.separation); DISTANCE_BOUND_TOL absorbs
+        # MuJoCo's rounding and its convex solver's tolerance
         ex = self._exact
         rot = ex.furn_rot[jj]
         c = np.einsum("ni,nij->nj", centers[tt, ii] - ex.furn_pos[jj], rot)
         Rl = np.einsum("nki,nkj->nij", rot, gm[tt, kl[ii]].reshape(-1, 3, 3))
         lb = np.maximum(gap[tt, ii, jj], ex.separation(c, Rl, kl[ii], jj) - DISTANCE_BOUND_TOL)
         near = np.nonzero(lb < dm)[0]
+        if not len(near):
+            return
         tt, ii, jj, lb = tt[near], ii[near], jj[near], lb[near]
-        order = np.lexsort((lb, tt))  # by frame, nearest first: later pairs often skip
-        g_key = self.avatar.geom_ids[kl].tolist()
-        keys, cols, furn = keys.tolist(), cols.tolist(), furn.tolist()
+        kk, cc = keys[ii], cols[jj]
+        # groups (frame, key joint, object), each nearest first: once a pair's bound cannot
+        # beat the group's best distance, neither can the rest of the group
+        order = np.lexsort((lb, cc, kk, tt))
+        tt, ii, jj, lb, kk, cc = tt[order], ii[order], jj[order], lb[order], kk[order], cc[order]
+        cut = np.flatnonzero(np.diff(tt) | np.diff(kk) | np.diff(cc)) + 1
+        starts = np.concatenate([[0], cut]).tolist()
+        ends = np.concatenate([cut, [len(tt)]]).tolist()
+        g_key = self.avatar.geom_ids[kl][ii].tolist()
+        g_furn = furn[jj].tolist()
+        tt_l, lb_l = tt.tolist(), lb.tolist()
         gdist = mujoco.mj_geomDistance
         xpos, xmat = d.geom_xpos, d.geom_xmat
         g0, g1 = self._g0, self._g0 + self._G
-        best = key_dist.tolist()  # (n, 5, n_obj) nested lists: cheap scalar reads and writes
         now = -1
-        for t, i, j, b in zip(tt[order].tolist(), ii[order].tolist(), jj[order].tolist(),
-                              lb[order].tolist(), strict=True):
-            row, c = best[t][keys[i]], cols[j]
-            if b >= row[c]:  # this pair cannot beat the best distance found so far
-                continue
-            if t != now:
-                xpos[g0:g1], xmat[g0:g1], now = gx[t], gm[t], t
-            dist = gdist(m, d, g_key[i], furn[j], dm, None)
-            if dist < row[c]:
-                row[c] = dist
-        key_dist[:] = best
+        for s, e, k, col in zip(starts, ends, kk[starts].tolist(), cc[starts].tolist(),
+                                strict=True):
+            t = tt_l[s]
+            best = best0 = float(key_dist[t, k, col])
+            for q in range(s, e):
+                if lb_l[q] >= best:  # this pair and the rest of the group cannot beat it
+                    break
+                if t != now:
+                    xpos[g0:g1], xmat[g0:g1], now = gx[t], gm[t], t
+                dist = gdist(m, d, g_key[q], g_furn[q], dm, None)
+                if dist < best:
+                    best = dist
+            if best < best0:
+                key_dist[t, k, col] = best

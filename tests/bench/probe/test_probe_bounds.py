@@ -65,8 +65,9 @@ def _pose(m, d, body: str, pos, quat) -> None:
 
 
 def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
-    """Known answer: a vertical capsule (radius 0.04, half-length 0.12) centred 0.30 m above the
-    top face (z 0.77) of the table has its lowest point 0.14 m above it."""
+    """Known answers: a vertical capsule (radius 0.04, half-length 0.12) centred 0.30 m above the
+    top face (z 0.77) of the table has its lowest point 0.14 m above it; moved out beyond an
+    edge, the boxes' distance is the length of the gap vector."""
     m, d, ex, probes = scene
     _pose(m, d, "p1", (0.0, 0.0, 0.77 + 0.30), (1, 0, 0, 0))
     mujoco.mj_kinematics(m, d)
@@ -77,6 +78,18 @@ def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
     assert sep == pytest.approx(0.30 - 0.16, abs=1e-12)
     dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
     assert dist == pytest.approx(0.14, abs=1e-9)
+    # beyond a corner of the top (table frame: x 0.6, y 0.4), 0.3 m out along x and 0.14 m up:
+    # the boxes are sqrt(0.30^2 + 0.14^2) apart; the capsule (rounded end) is farther: its lower
+    # segment end (0.94, 0, 0.20) to the top's edge (x 0.6, z 0.02), minus the radius
+    _pose(m, d, "p1", ex.furn_pos[j] + ex.furn_rot[j] @ (0.6 + 0.04 + 0.30, 0.0, 0.02 + 0.16 + 0.14),
+          (1, 0, 0, 0))
+    mujoco.mj_kinematics(m, d)
+    c = (d.geom_xpos[probes[0]] - ex.furn_pos[j]) @ ex.furn_rot[j]
+    Rl = ex.furn_rot[j].T @ d.geom_xmat[probes[0]].reshape(3, 3)
+    sep = ex.separation(c[None], Rl[None], np.array([0]), np.array([j]))[0]
+    assert sep == pytest.approx(np.hypot(0.30, 0.14), abs=1e-12)
+    dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
+    assert dist == pytest.approx(np.hypot(0.34, 0.18) - 0.04, abs=1e-9)
 
 
 def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
