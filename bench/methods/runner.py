@@ -172,10 +172,13 @@ def fault_exit_code(faults: list[str]) -> int:
 
 
 def _record(out: Any, J: int, ms: float) -> tuple[MethodFrame | None, tuple[str, str] | None]:
-    """The bench's record of a step result, or (None, (flag, message)) if it breaks the protocol."""
+    """The bench's record of a step result, or (None, (flag, message)) if it breaks the protocol.
+
+    The pose arrays are not copied (the stream copies them into its (F, 3) / (F, J, 4) arrays
+    at once); float arrays of the right shapes pass through the fast screens below."""
     try:
-        root = np.array(out.root_pos, dtype=float)
-        q = np.array(out.rotations, dtype=float)
+        root = np.asarray(out.root_pos, dtype=float)
+        q = np.asarray(out.rotations, dtype=float)
     except AttributeError:
         return None, ("bad_output", f"step returned {type(out).__name__} without .root_pos and "
                                     ".rotations")
@@ -184,37 +187,46 @@ def _record(out: Any, J: int, ms: float) -> tuple[MethodFrame | None, tuple[str,
     if root.shape != (3,) or q.shape != (J, 4):
         return None, ("bad_output", f"root_pos shape {root.shape}, rotations shape {q.shape}; "
                                     f"expected (3,) and ({J}, 4)")
-    # fast screens first (a NaN/inf anywhere makes the sum non-finite; squared norms near 1),
-    # the exact checks only when a screen fails: the same verdicts, ~3x cheaper per frame
-    if not math.isfinite(float(root.sum()) + float(q.sum())) and not (
-            np.isfinite(root).all() and np.isfinite(q).all()):
-        bad = "root_pos" if not np.isfinite(root).all() else "rotations"
-        return None, ("nonfinite_output", f"non-finite values in {bad}")
+    # fast screen first (squared norms strictly near 1 are finite; a NaN/inf in root_pos makes
+    # its sum non-finite), the exact checks only when it fails: the same verdicts
     n2 = np.einsum("ij,ij->i", q, q)
-    if not (_N2_LO < n2.min() and n2.max() < _N2_HI):
+    if not (_N2_LO < n2.min() and n2.max() < _N2_HI and math.isfinite(float(root.sum()))):
+        if not (np.isfinite(root).all() and np.isfinite(q).all()):
+            bad = "root_pos" if not np.isfinite(root).all() else "rotations"
+            return None, ("nonfinite_output", f"non-finite values in {bad}")
         norm = np.linalg.norm(q, axis=1)
         worst = int(np.argmax(np.abs(norm - 1.0)))
         if abs(norm[worst] - 1.0) > UNIT_QUAT_TOL:
             return None, ("bad_output", f"rotations[{worst}] is not a unit quaternion (norm "
                                         f"{norm[worst]:.3g})")
     d = getattr(out, "diagnostics", None)
-    diag = dict(d) if isinstance(d, Mapping) else {}
+    if isinstance(d, Mapping) and d:
+        diag = dict(d)
 
-    def get(key: str) -> Any:
-        return diag[key] if key in diag else getattr(out, key, None)
+        def get(key: str) -> Any:
+            return diag[key] if key in diag else getattr(out, key, None)
+    else:
+        diag = {}
+
+        def get(key: str) -> Any:
+            return getattr(out, key, None)
 
     closest = get("closest_object")
     flags = get("flags") or ()
+    if isinstance(flags, str):
+        flags = (flags,)
+    elif flags:
+        flags = tuple(str(f) for f in flags)
     rec = MethodFrame(root, q, str(closest) if closest else None,
                       _array(get("importance"), (5,)), _array(get("targets_P"), (5, 3)),
-                      _array(get("targets_O"), (5, 3)),
-                      tuple(str(f) for f in flags) if not isinstance(flags, str) else (flags,),
-                      ms, diag)
+                      _array(get("targets_O"), (5, 3)), flags, ms, diag)
     return rec, None
 
 
 def _array(v: Any, shape: tuple[int, ...]) -> np.ndarray:
     """``v`` as a float array of ``shape``, NaN if absent or of another shape."""
+    if type(v) is np.ndarray and v.dtype == np.float64:  # noqa: E721 - the common case, exact
+        return v if v.shape == shape else np.full(shape, np.nan)
     if v is None:
         return np.full(shape, np.nan)
     try:
