@@ -52,3 +52,31 @@ def smoothness(pos: np.ndarray, fps: float, ref_fps: float | None = REF_FPS
         j = jerk(pos, fps, w)
         out["jerk_mean"], out["jerk_max"] = float(j.mean()), float(j.max())
     return out
+
+
+#: Hz: the frame rate at which a joint's step is read (the mocap rate of the paper's setting)
+STEP_REF_FPS = 120.0
+
+
+def joint_step_excess(avatar_pos: np.ndarray, user_pos: np.ndarray, fps: float,
+                      ref_fps: float = STEP_REF_FPS) -> dict[str, float | None]:
+    """How much farther a joint of the avatar moves in one frame than the user's same joint.
+
+    excess(t, j) = (|a_{t+1,j} - a_{t,j}| - |u_{t+1,j} - u_{t,j}|) fps / ref_fps, metres per
+    1/ref_fps s (120 fps: per frame of the paper's mocap), i.e. the speed the adaptation adds,
+    read over one reference frame so a 30 fps clip's 4x longer frame steps compare. A smooth
+    adaptation stays within about 1 cm (issue #16's bar); a pose switching between two
+    solutions shows as a jump of tens of centimetres. Returns ``max_m`` (the largest excess
+    over frames and joints, m), ``frame`` (its frame t, the step t -> t + 1) and ``joint`` (its
+    joint index); all None with fewer than two frames. ``avatar_pos``, ``user_pos`` (F, J, 3) m.
+    """
+    a = np.asarray(avatar_pos, dtype=float)
+    u = np.asarray(user_pos, dtype=float)
+    if a.shape != u.shape:
+        raise ValueError(f"joint_step_excess: shapes differ {a.shape} vs {u.shape}")
+    if len(a) < 2 or a.shape[1] == 0:
+        return {"max_m": None, "frame": None, "joint": None}
+    ex = (np.linalg.norm(np.diff(a, axis=0), axis=-1)
+          - np.linalg.norm(np.diff(u, axis=0), axis=-1)) * (float(fps) / ref_fps)
+    t, j = np.unravel_index(int(np.argmax(ex)), ex.shape)
+    return {"max_m": float(ex[t, j]), "frame": float(t), "joint": float(j)}

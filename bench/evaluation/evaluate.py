@@ -25,6 +25,8 @@ contact (precision), no step (stride), too few frames (differences); never a per
   penetrates nor touches any.
 - accel_mean (m/s^2), jerk_mean / jerk_max (m/s^3) over all joints; step_length_mean_m and
   steps from speed-based footfalls; avatar: step_length_ratio = avatar / user.
+- avatar: joint_step_excess_max_m / _frame: the most a joint moves in one frame (per 1/120 s)
+  beyond the user's same joint, and the frame t of that step t -> t + 1 (metrics.smoothness).
 - room_exit_frames / room_exit_max_m: joints more than 1 cm outside the room polygon.
 - with timing_ms: adapter_ms_median / _p99; with physics=True: root_force_median / _p95
   (N/kg) and root_torque_median (N m/kg), see bench.probe.residual.
@@ -247,6 +249,9 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
                  user_contact, _room(pair.remote))
     su, sa = s_user["step_length_mean_m"], s_av["step_length_mean_m"]
     s_av["step_length_ratio"] = None if su is None or sa is None else M.ratio(sa, su)
+    jump = M.joint_step_excess(ar.joint_pos, ur.joint_pos, avatar.fps)
+    s_av["joint_step_excess_max_m"] = jump["max_m"]
+    s_av["joint_step_excess_frame"] = jump["frame"]
     if physics:
 
         s_av.update(root_residual(probe_for(pair.remote, avatar.skeleton, roles),

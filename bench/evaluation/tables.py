@@ -27,9 +27,12 @@ KEY_METRICS = (
     ("contact_error_mean_m", "contact error (m)", "{:.3f}"),
     ("locomotion_collision_frames", "locomotion collisions (frames)", "{:.0f}"),
     ("jerk_mean", "jerk mean (m/s^3)", "{:.1f}"),
+    ("joint_step_excess_max_m", "joint step beyond user's max (m)", "{:.3f}"),
     ("step_length_mean_m", "step length (m)", "{:.3f}"),
     ("root_force_p95", "root residual force p95 (N/kg)", "{:.2f}"),
 )
+#: avatar-only figures, measured against the user's motion (the user column prints "-")
+RELATIVE = frozenset({"joint_step_excess_max_m"})
 MARK_START, MARK_END = "<!-- demo-table:start -->", "<!-- demo-table:end -->"
 LENGTH_TOL_M = 0.001  # the bar: every demo length figure agrees within 1 mm
 
@@ -38,7 +41,7 @@ def _rows(results: dict[str, dict]) -> tuple[list[str], list[list[str]]]:
     names = list(results)
     first = results[names[0]]
     head = ["metric", "user", *names]
-    rows = [[label, M.fmt(first["user"].get(key), fmt),
+    rows = [[label, "-" if key in RELATIVE else M.fmt(first["user"].get(key), fmt),
              *(M.fmt(results[n]["avatar"].get(key), fmt) for n in names)]
             for key, label, fmt in KEY_METRICS]
     return head, rows

@@ -83,7 +83,7 @@ class ExactDepth:
         self.planes: dict[int, np.ndarray] = {}
         # each furniture geom's bounding box in its own frame, corners lo, hi (m)
         self.furn_hi = np.empty((len(furn), 3))
-        for j, g in enumerate(furn):
+        for j in range(len(furn)):
             r, h = self.furn_size[j, 0], self.furn_size[j, 1]
             self.furn_hi[j] = {"box": self.furn_size[j], "sphere": (r, r, r),
                                "capsule": (r, r, h + r), "cylinder": (r, r, h),
