@@ -7,11 +7,12 @@ convex hull, as MuJoCo collides it). Floor depth per geom is max(0, -lowest poin
 for these primitives. Poses come from MuJoCo's kinematics (``geom_xpos`` / ``geom_xmat``); no
 contact is read, so the figures do not depend on the narrow phase of a MuJoCo release.
 
-Pairs are pruned by bounding spheres (MuJoCo's ``geom_rbound``), then by the signed distance of
-the avatar geom's centre, then by boxes in the furniture geom's frame (the avatar geom's bounding
-box there against the furniture geom's own): each test is exact, a pair it rules out cannot
-penetrate, so the depths are those of evaluating every pair; on a sweep cell's 2625 frames the
-boxes leave ~50 of ~9,500 capsule pairs to the golden-section search. The boxes also give
+Pairs are pruned by bounding spheres (MuJoCo's ``geom_rbound``) and by boxes in the furniture
+geom's frame (the avatar geom's bounding box there against the furniture geom's own), both in
+compiled loops (bench.probe.kernels), then by the signed distance of the avatar geom's centre:
+each test is exact, a pair it rules out cannot penetrate, so the depths are those of evaluating
+every pair; on a sweep cell's 2625 frames the boxes leave ~1,800 of ~9,500 capsule pairs to the
+golden-section search (~25 of them penetrate). The boxes also give
 :meth:`ExactDepth.separation`, a lower bound of a pair's distance for the probe's distance pass.
 """
 
@@ -23,6 +24,7 @@ import mujoco
 import numpy as np
 
 from bench.errors import BenchError
+from bench.probe.kernels import box_separations, depth_candidates
 from mjcf_scenes.penetration import (
     box_depth,
     capsule_depth,
@@ -98,22 +100,17 @@ class ExactDepth:
                 self.furn_rb[j] = float(np.linalg.norm(verts, axis=1).max())
                 self.furn_lo[j], self.furn_hi[j] = verts.min(axis=0), verts.max(axis=0)
 
-    def separation(self, c: np.ndarray, Rl: np.ndarray, g: np.ndarray, j: np.ndarray
-                   ) -> np.ndarray:
-        """(N,) distance (m) between the bounding box of avatar geom ``g`` and that of furniture
-        geom ``j``, both boxes in ``j``'s frame; when they overlap, minus their least overlap
-        along an axis (<= 0).
+    def separation(self, gx: np.ndarray, gm: np.ndarray, t: np.ndarray, g: np.ndarray,
+                   j: np.ndarray) -> np.ndarray:
+        """(N,) distance (m) between the bounding box of avatar geom ``g[i]`` at frame ``t[i]``
+        and that of furniture geom ``j[i]`` (an index into ``self.furn``), both boxes in
+        ``j``'s frame; when they overlap, minus their least overlap along an axis (<= 0).
 
-        ``c`` (N, 3) the avatar geom's centre and ``Rl`` (N, 3, 3) its axes (columns), both in
-        ``j``'s frame; ``g``, ``j`` (N,) indices into the avatar geoms and ``self.furn``. A
-        lower bound of the distance between the two shapes (each lies in its box); > 0 rules
-        penetration out."""
-        e = np.einsum("nij,nj->ni", np.abs(Rl), self.avatar_ext[g]) + self.avatar_rad[g][:, None]
-        gap = np.maximum(self.furn_lo[j] - (c + e), (c - e) - self.furn_hi[j])
-        out = gap.max(axis=1)
-        apart = np.nonzero(out > 0.0)[0]
-        out[apart] = np.linalg.norm(np.maximum(gap[apart], 0.0), axis=1)
-        return out
+        ``gx`` (n, G, 3) / ``gm`` (n, G, 9) the avatar geom poses. A lower bound of the
+        distance between the two shapes (each lies in its box); > 0 rules penetration out."""
+        return box_separations(gx, gm, np.asarray(t, np.int64), np.asarray(g, np.int64),
+                               np.asarray(j, np.int64), self.furn_pos, self.furn_rot,
+                               self.furn_lo, self.furn_hi, self.avatar_ext, self.avatar_rad)
 
     def depths(self, gx: np.ndarray, gm: np.ndarray, n_objects: int) -> np.ndarray:
         """(n, G, n_objects) depth (m) of each avatar geom into each object.
@@ -123,10 +120,9 @@ class ExactDepth:
         out = np.zeros((n, G, n_objects))
         if not len(self.furn):
             return out
-        diff = gx[:, :, None, :] - self.furn_pos[None, None]
-        gap2 = np.einsum("ngjk,ngjk->ngj", diff, diff)
-        reach = self.avatar_rb[:, None] + self.furn_rb[None]
-        f, g, j = np.nonzero(gap2 < (reach * reach)[None])
+        f, g, j = depth_candidates(gx, gm, self.furn_pos, self.furn_rot, self.furn_rb,
+                                   self.furn_lo, self.furn_hi, self.avatar_rb, self.avatar_ext,
+                                   self.avatar_rad, SEPARATION_TOL)
         if not len(f):
             return out
         pos, rot = self.furn_pos[j], self.furn_rot[j]
@@ -144,10 +140,6 @@ class ExactDepth:
         f, g, j, c, rot = f[keep], g[keep], j[keep], c[keep], rot[keep]
         R = gm[f, g].reshape(-1, 3, 3)
         Rl = np.einsum("nki,nkj->nij", rot, R)  # avatar axes in F's frame (columns)
-        keep = np.nonzero(self.separation(c, Rl, g, j) < SEPARATION_TOL)[0]
-        if not len(keep):
-            return out
-        f, g, j, c, Rl = f[keep], g[keep], j[keep], c[keep], Rl[keep]
         dep = np.zeros(len(f))
         ak, fk = self.avatar_kind[g], self.furn_kind[j]
         size_a, size_f = self.avatar_size[g], self.furn_size[j]

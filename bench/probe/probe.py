@@ -29,6 +29,7 @@ from adapter.motion.skeleton import Motion, Skeleton
 from bench.errors import BenchError
 from bench.probe.avatar_model import AvatarModel, BodyShape, build_avatar_model
 from bench.probe.depth import ExactDepth
+from bench.probe.kernels import distance_candidates
 
 if TYPE_CHECKING:
     from adapter.motion.roles import Roles
@@ -157,14 +158,11 @@ class Probe:
         # contact pair -> (avatar geom local index, column) lookup over all geom ids
         self._local = np.full(m.ngeom, -1)
         self._local[a.geom_ids] = np.arange(self._G)
-        # key geoms and furniture geoms for the mj_geomDistance pass
+        # key geoms for the mj_geomDistance pass (the furniture geoms: self._exact.furn)
         self._key_local = np.nonzero(a.geom_key >= 0)[0]
         self._key_of_local = a.geom_key
-        self._furn = np.nonzero(a.geom_column >= 1)[0]
         mujoco.mj_kinematics(m, self.data)
-        self._furn_pos = self.data.geom_xpos[self._furn].copy()
         self._exact = ExactDepth(m, self.data, a.geom_ids, a.geom_column)
-        self._rbound = m.geom_rbound.copy()
         self._margin = float(m.geom_margin[a.geom_ids[self._key_local]].min()) \
             if len(self._key_local) else 0.0
 
@@ -321,47 +319,25 @@ class Probe:
         bound cannot beat the best distance found so far. The result, the least distance of the
         group, does not depend on the order: a skipped pair's distance is at least its bound."""
         m, d = self.model, self.data
-        kl, furn = self._key_local, self._furn
+        ex, kl = self._exact, self._key_local
         dm = self.config.distmax
-        centers = gx[:, kl]  # (n, Kg, 3)
-        gap = np.linalg.norm(centers[:, :, None] - self._furn_pos[None, None], axis=-1)
-        gap -= self._rbound[self.avatar.geom_ids[kl]][None, :, None]
-        gap -= self._rbound[furn][None, None]
-        keys = self._key_of_local[kl]
-        cols = self.avatar.geom_column[furn] - 1
-        covered = key_dist[:, keys][:, :, cols] < self._margin
-        tt, ii, jj = np.nonzero((gap < dm) & ~covered)
+        tt, gg, jj, lb, starts = distance_candidates(
+            gx, gm, kl, self._key_of_local[kl], ex.furn_col,
+            ex.furn_pos, ex.furn_rot, ex.furn_rb, ex.furn_lo, ex.furn_hi, ex.avatar_rb,
+            ex.avatar_ext, ex.avatar_rad, key_dist, self._margin, dm, DISTANCE_BOUND_TOL)
         if not len(tt):
             return
-        # the distance of the bounding boxes in the furniture geom's frame is the tighter lower
-        # bound for boxes and thin legs (ExactDepth.separation); DISTANCE_BOUND_TOL absorbs
-        # MuJoCo's rounding and its convex solver's tolerance
-        ex = self._exact
-        rot = ex.furn_rot[jj]
-        c = np.einsum("ni,nij->nj", centers[tt, ii] - ex.furn_pos[jj], rot)
-        Rl = np.einsum("nki,nkj->nij", rot, gm[tt, kl[ii]].reshape(-1, 3, 3))
-        lb = np.maximum(gap[tt, ii, jj], ex.separation(c, Rl, kl[ii], jj) - DISTANCE_BOUND_TOL)
-        near = np.nonzero(lb < dm)[0]
-        if not len(near):
-            return
-        tt, ii, jj, lb = tt[near], ii[near], jj[near], lb[near]
-        kk, cc = keys[ii], cols[jj]
-        # groups (frame, key joint, object), each nearest first: once a pair's bound cannot
-        # beat the group's best distance, neither can the rest of the group
-        order = np.lexsort((lb, cc, kk, tt))
-        tt, ii, jj, lb, kk, cc = tt[order], ii[order], jj[order], lb[order], kk[order], cc[order]
-        cut = np.flatnonzero(np.diff(tt) | np.diff(kk) | np.diff(cc)) + 1
-        starts = np.concatenate([[0], cut]).tolist()
-        ends = np.concatenate([cut, [len(tt)]]).tolist()
-        g_key = self.avatar.geom_ids[kl][ii].tolist()
-        g_furn = furn[jj].tolist()
+        keys, cols = self._key_of_local[gg[starts[:-1]]], ex.furn_col[jj[starts[:-1]]]
+        g_key = self.avatar.geom_ids[gg].tolist()
+        g_furn = ex.furn[jj].tolist()
         tt_l, lb_l = tt.tolist(), lb.tolist()
+        ends = starts[1:].tolist()
+        starts = starts[:-1].tolist()
         gdist = mujoco.mj_geomDistance
         xpos, xmat = d.geom_xpos, d.geom_xmat
         g0, g1 = self._g0, self._g0 + self._G
         now = -1
-        for s, e, k, col in zip(starts, ends, kk[starts].tolist(), cc[starts].tolist(),
-                                strict=True):
+        for s, e, k, col in zip(starts, ends, keys.tolist(), cols.tolist(), strict=True):
             t = tt_l[s]
             best = best0 = float(key_dist[t, k, col])
             for q in range(s, e):

@@ -64,6 +64,26 @@ def _pose(m, d, body: str, pos, quat) -> None:
     d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = pos, quat
 
 
+def _separation(m, d, ex, probes, j: int) -> float:
+    """ExactDepth.separation of the capsule probe and furniture geom j in the current pose."""
+    gx, gm = d.geom_xpos[probes][None], d.geom_xmat[probes][None]
+    return float(ex.separation(gx, gm, np.array([0]), np.array([0]), np.array([j]))[0])
+
+
+def _numpy_separation(ex, gx, gm, g, j) -> np.ndarray:
+    """The separation written with numpy (the compiled loop's reference): the avatar geom's box
+    (centre c, half-widths e) in j's frame against j's box [lo, hi]."""
+    rot = ex.furn_rot[j]
+    c = np.einsum("ni,nij->nj", gx[0, g] - ex.furn_pos[j], rot)
+    Rl = np.einsum("nki,nkj->nij", rot, gm[0, g].reshape(-1, 3, 3))
+    e = np.einsum("nij,nj->ni", np.abs(Rl), ex.avatar_ext[g]) + ex.avatar_rad[g][:, None]
+    gap = np.maximum(ex.furn_lo[j] - (c + e), (c - e) - ex.furn_hi[j])
+    out = gap.max(axis=1)
+    apart = out > 0
+    out[apart] = np.linalg.norm(np.maximum(gap[apart], 0.0), axis=1)
+    return out
+
+
 def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
     """Known answers: a vertical capsule (radius 0.04, half-length 0.12) centred 0.30 m above the
     top face (z 0.77) of the table has its lowest point 0.14 m above it; moved out beyond an
@@ -72,9 +92,7 @@ def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
     _pose(m, d, "p1", (0.0, 0.0, 0.77 + 0.30), (1, 0, 0, 0))
     mujoco.mj_kinematics(m, d)
     j = int(np.flatnonzero(ex.furn == m.geom("top").id)[0])
-    c = (d.geom_xpos[probes[0]] - ex.furn_pos[j]) @ ex.furn_rot[j]
-    Rl = ex.furn_rot[j].T @ d.geom_xmat[probes[0]].reshape(3, 3)
-    sep = ex.separation(c[None], Rl[None], np.array([0]), np.array([j]))[0]
+    sep = _separation(m, d, ex, probes, j)
     assert sep == pytest.approx(0.30 - 0.16, abs=1e-12)
     dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
     assert dist == pytest.approx(0.14, abs=1e-9)
@@ -84,9 +102,7 @@ def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
     _pose(m, d, "p1", ex.furn_pos[j] + ex.furn_rot[j] @ (0.6 + 0.04 + 0.30, 0.0, 0.02 + 0.16 + 0.14),
           (1, 0, 0, 0))
     mujoco.mj_kinematics(m, d)
-    c = (d.geom_xpos[probes[0]] - ex.furn_pos[j]) @ ex.furn_rot[j]
-    Rl = ex.furn_rot[j].T @ d.geom_xmat[probes[0]].reshape(3, 3)
-    sep = ex.separation(c[None], Rl[None], np.array([0]), np.array([j]))[0]
+    sep = _separation(m, d, ex, probes, j)
     assert sep == pytest.approx(np.hypot(0.30, 0.14), abs=1e-12)
     dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
     assert dist == pytest.approx(np.hypot(0.34, 0.18) - 0.04, abs=1e-9)
@@ -94,8 +110,9 @@ def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
 
 def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
     """Random poses of a capsule, a box and a ball around five furniture shapes (box, mesh,
-    cylinder, sphere, capsule): MuJoCo's distance is never below the separation, and a pair
-    with a positive separation has zero exact depth."""
+    cylinder, sphere, capsule): MuJoCo's distance is never below the separation, a pair with a
+    positive separation has zero exact depth, and the compiled separation is numpy's within
+    1e-12 m."""
     m, d, ex, probes = scene
     rng = np.random.default_rng(7)
     G, J = len(probes), len(ex.furn)
@@ -109,10 +126,8 @@ def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
         gx, gm = d.geom_xpos[probes][None], d.geom_xmat[probes][None]
         depth = ex.depths(gx, gm, J)[0]
         g, j = (a.ravel() for a in np.meshgrid(np.arange(G), np.arange(J), indexing="ij"))
-        rot = ex.furn_rot[j]
-        c = np.einsum("ni,nij->nj", gx[0, g] - ex.furn_pos[j], rot)
-        Rl = np.einsum("nki,nkj->nij", rot, gm[0, g].reshape(-1, 3, 3))
-        sep = ex.separation(c, Rl, g, j)
+        sep = ex.separation(gx, gm, np.zeros(len(g), int), g, j)
+        np.testing.assert_allclose(sep, _numpy_separation(ex, gx, gm, g, j), rtol=0, atol=1e-12)
         for gi, ji, s in zip(g, j, sep, strict=True):
             dist = mujoco.mj_geomDistance(m, d, int(probes[gi]), int(ex.furn[ji]), 2.0, None)
             assert dist >= min(s, 2.0) - 1e-12, (PROBES[gi], FURNITURE[ji], dist, s)  # capped
@@ -123,11 +138,37 @@ def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
     assert checked == 400 * G * J and touching > 20  # the poses do reach inside the shapes
 
 
+def _all_depth_pairs(gx, gm, fpos, *bounds):
+    """depth_candidates without pruning: every (frame, geom, furniture) pair."""
+    return np.nonzero(np.ones((gx.shape[0], gx.shape[1], len(fpos)), bool))
+
+
+def _all_distance_pairs(gx, gm, kl, keys, cols, fpos, frot, frb, flo, fhi, arb, ext, rad,
+                        key_dist, margin, dm, tol):
+    """distance_candidates without bounds: every pair of every group not covered by contacts,
+    bound -inf (so each is sent to mj_geomDistance)."""
+    rows, starts = [], [0]
+    for t in range(gx.shape[0]):
+        for k in range(5):
+            for c in range(key_dist.shape[2]):
+                if key_dist[t, k, c] < margin:
+                    continue
+                group = [(t, g, j) for g, kg in zip(kl, keys, strict=True) if kg == k
+                         for j in range(len(fpos)) if cols[j] == c]
+                if group:
+                    rows += group
+                    starts.append(len(rows))
+    t, g, j = (np.array(a, dtype=np.int64) for a in zip(*rows, strict=True))
+    return t, g, j, np.full(len(t), -np.inf), np.array(starts)
+
+
 @pytest.mark.parametrize("pair, side", [("office", "remote"), ("lounge", "local")])
 def test_pruned_probe_equals_every_pair_measured(cmu_dir, monkeypatch, pair, side):
     """A real clip where the user's room is not the probed one (so it walks into furniture): the
-    probe's arrays with the box bounds equal those with no bound (every pair's depth computed,
-    every distance candidate sent to mj_geomDistance) within 1e-9 m."""
+    probe's arrays with the compiled bounds equal those with none (every pair's depth computed,
+    every pair's distance asked of mj_geomDistance) within 1e-9 m."""
+    import bench.probe.depth as depth_mod
+    import bench.probe.probe as probe_mod
     from bench.pipeline import load_clip, place_clip
     from mjcf_scenes.loader import load_pair, pair_dir
 
@@ -135,8 +176,8 @@ def test_pruned_probe_equals_every_pair_measured(cmu_dir, monkeypatch, pair, sid
     m = place_clip(load_clip(cmu_dir / "02_01.bvh"), scenes).motion
     probe = Probe(getattr(scenes, side), m.skeleton, roles_for(m.skeleton))
     fast = probe.measure_motion(m)
-    monkeypatch.setattr(ExactDepth, "separation",
-                        lambda self, c, Rl, g, j: np.full(len(c), -np.inf))
+    monkeypatch.setattr(depth_mod, "depth_candidates", _all_depth_pairs)
+    monkeypatch.setattr(probe_mod, "distance_candidates", _all_distance_pairs)
     every = probe.measure_motion(m)
     for f in ("depth", "key_dist", "lowest", "key_height", "contact_depth"):
         np.testing.assert_allclose(getattr(fast, f), getattr(every, f), rtol=0, atol=1e-9,
