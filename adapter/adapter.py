@@ -162,6 +162,7 @@ class Adapter:
         # room, and a held frame would leave the kernels cold
         self._adapt(Frame(np.zeros(3), rest), 1.0 / self.config.fps, time.perf_counter())
         mats_to_quats(self.ws.Rl, np.empty((J, 4)))
+        self.guard.warm_up()
         self.local_scene.warm_up()  # the distance and map kernels the rest pose did not need
         self.remote_scene.warm_up()
         p = np.zeros((1, 3))

@@ -132,13 +132,32 @@ def right_jacobian_into(v0: float, v1: float, v2: float, out: np.ndarray) -> Non
 @njit(cache=True, inline="always")
 def fk_joint_into(j: int, p: int, offsets: np.ndarray, Rl: np.ndarray, pos: np.ndarray,
                   Rw: np.ndarray) -> None:
-    """Joint j's world position and rotation from its parent p's (one step of FK, in place)."""
-    for a in range(3):
-        pos[j, a] = (pos[p, a] + Rw[p, a, 0] * offsets[j, 0] + Rw[p, a, 1] * offsets[j, 1]
-                     + Rw[p, a, 2] * offsets[j, 2])
-        for b in range(3):
-            Rw[j, a, b] = (Rw[p, a, 0] * Rl[j, 0, b] + Rw[p, a, 1] * Rl[j, 1, b]
-                           + Rw[p, a, 2] * Rl[j, 2, b])
+    """Joint j's world position and rotation from its parent p's (one step of FK, in place).
+
+    pos_j = pos_p + Rw_p offset_j, Rw_j = Rw_p Rl_j, each sum left to right. The inputs are read
+    into locals first: the compiler cannot tell the output rows from the parent's (one array),
+    so written as loops it reloaded the parent's frame after every store (2x the time).
+    """
+    r00, r01, r02 = Rw[p, 0, 0], Rw[p, 0, 1], Rw[p, 0, 2]
+    r10, r11, r12 = Rw[p, 1, 0], Rw[p, 1, 1], Rw[p, 1, 2]
+    r20, r21, r22 = Rw[p, 2, 0], Rw[p, 2, 1], Rw[p, 2, 2]
+    o0, o1, o2 = offsets[j, 0], offsets[j, 1], offsets[j, 2]
+    l00, l01, l02 = Rl[j, 0, 0], Rl[j, 0, 1], Rl[j, 0, 2]
+    l10, l11, l12 = Rl[j, 1, 0], Rl[j, 1, 1], Rl[j, 1, 2]
+    l20, l21, l22 = Rl[j, 2, 0], Rl[j, 2, 1], Rl[j, 2, 2]
+    p0, p1, p2 = pos[p, 0], pos[p, 1], pos[p, 2]
+    pos[j, 0] = p0 + r00 * o0 + r01 * o1 + r02 * o2
+    pos[j, 1] = p1 + r10 * o0 + r11 * o1 + r12 * o2
+    pos[j, 2] = p2 + r20 * o0 + r21 * o1 + r22 * o2
+    Rw[j, 0, 0] = r00 * l00 + r01 * l10 + r02 * l20
+    Rw[j, 0, 1] = r00 * l01 + r01 * l11 + r02 * l21
+    Rw[j, 0, 2] = r00 * l02 + r01 * l12 + r02 * l22
+    Rw[j, 1, 0] = r10 * l00 + r11 * l10 + r12 * l20
+    Rw[j, 1, 1] = r10 * l01 + r11 * l11 + r12 * l21
+    Rw[j, 1, 2] = r10 * l02 + r11 * l12 + r12 * l22
+    Rw[j, 2, 0] = r20 * l00 + r21 * l10 + r22 * l20
+    Rw[j, 2, 1] = r20 * l01 + r21 * l11 + r22 * l21
+    Rw[j, 2, 2] = r20 * l02 + r21 * l12 + r22 * l22
 
 
 @njit(cache=True)

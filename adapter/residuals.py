@@ -1,7 +1,8 @@
 """The terms of an LM stage at a displacement x: the pose, the residuals and their Jacobian.
 
 The evaluation half of ``adapter.solver`` (numba): ``start_pose`` sets the start pose and its
-FK, ``pose_at`` applies x to it (recomputing only what x moves), ``residuals`` fills the
+FK, ``pose_at`` applies x to it (recomputing only what x moves and the terms read; ``pose_at_all``
+everything x moves, for the solution), ``residuals`` fills the
 residual vector of the point, reach, clearance, pose and temporal terms in that row order and
 returns the energy, ``jacobian`` their analytic Jacobian (d p_e / d v_j =
 (Rw_j J_r(v_j) e_k) x (p_e - p_j)). The term groups are the NamedTuples of adapter.solver,
@@ -17,8 +18,8 @@ from numba import njit
 
 from adapter.kinematics import expmap_into, fk_into, fk_joint_into, right_jacobian_into
 
-__all__ = ["Scratch", "copy_flat", "jacobian", "moved_joints", "pose_at", "residuals",
-           "start_pose"]
+__all__ = ["Scratch", "copy_flat", "jacobian", "moved_joints", "pose_at", "pose_at_all",
+           "residuals", "start_pose", "term_joints"]
 
 
 @njit(cache=True, inline="always")
@@ -38,7 +39,10 @@ class Scratch(NamedTuple):
     active: np.ndarray    # (Q,) bool, reach term active
     cl_p: np.ndarray      # (L, 3) clearance points at x
     cl_act: np.ndarray    # (L,) bool, clearance hinge active
-    moved: np.ndarray     # (M,) int64, joints whose FK depends on a rotation unknown (ascending)
+    moved: np.ndarray     # (M,) int64, joints whose FK depends on x and that a term reads (or an
+    #                       ancestor of one), ascending: what ``pose_at`` recomputes (``term_joints``)
+    moved_all: np.ndarray  # (K,) int64, all joints whose FK depends on a rotation unknown
+    #                        (ascending, ``moved_joints``): what ``pose_at_all`` recomputes
 
 
 @njit(cache=True)
@@ -71,6 +75,40 @@ def moved_joints(anc, var_joints):
     return out
 
 
+@njit(cache=True)
+def term_joints(anc, var_joints, use_trans, pts_joint, rch_base, clr_joint):
+    """Joints (ascending) whose FK depends on x (all with the root translation, else those below
+    a rotation of ``var_joints``) and that are a term's joint or one of its ancestors: the part
+    of the pose the residuals and the Jacobian read (the Jacobian columns of a varied joint above
+    no term joint are 0, whatever its frame holds)."""
+    J = anc.shape[0]
+    mark = np.zeros(J, dtype=np.bool_)
+    n = 0
+    for j in range(J):
+        moves = use_trans
+        for k in range(var_joints.shape[0]):
+            moves |= anc[var_joints[k], j]
+        if not moves:
+            continue
+        read = False
+        for t in pts_joint:
+            read |= anc[j, t]
+        for t in rch_base:
+            read |= anc[j, t]
+        for t in clr_joint:
+            read |= anc[j, t]
+        if read:
+            mark[j] = True
+            n += 1
+    out = np.empty(n, dtype=np.int64)
+    n = 0
+    for j in range(J):
+        if mark[j]:
+            out[n] = j
+            n += 1
+    return out
+
+
 @njit(cache=True, inline="always")
 def start_pose(chain, unk, out):
     """out.Rl = Rl0 and its full FK at root0: the state ``pose_at`` updates incrementally."""
@@ -80,14 +118,31 @@ def start_pose(chain, unk, out):
 
 @njit(cache=True, inline="always")
 def pose_at(x, chain, unk, out, sc):
-    """Apply x to the start pose: Rl_j = Rl0_j exp(v_j), then FK, into out.Rl/pos/Rw.
+    """Apply x to the start pose: Rl_j = Rl0_j exp(v_j), then FK of the joints the terms read
+    (``Scratch.moved``), into out.Rl/pos/Rw.
 
-    Only what x changes is recomputed (the varied rotations; all joints if the root translation
-    is an unknown, else the joints below a varied one): the other entries keep the start pose
-    of ``start_pose``, so the numbers are those of a full FK of the whole pose.
+    The other entries keep the start pose of ``start_pose`` (or of the last ``pose_at_all``),
+    so the numbers the terms read are those of a full FK of the whole pose.
     """
+    _pose_into(x, chain, unk, out, sc, sc.moved)
+
+
+@njit(cache=True, inline="always")
+def pose_at_all(x, chain, unk, out, sc):
+    """``pose_at`` recomputing every joint x moves (all if the root translation is an unknown,
+    else the joints below a varied one): out holds the full FK of the pose at x."""
+    if unk.use_trans:
+        _set_rotations(x, unk, out, sc)
+        fk_into(chain.parents, chain.offsets, sc.root, out.Rl, out.pos, out.Rw)
+        return
+    _pose_into(x, chain, unk, out, sc, sc.moved_all)
+
+
+@njit(cache=True, inline="always")
+def _set_rotations(x, unk, out, sc):
+    """sc.root = root0 (+ u) and Rl_j = Rl0_j exp(v_j) for the varied joints j."""
     Rl0, var_joints, use_trans = unk.Rl0, unk.joints, unk.use_trans
-    Rl, pos, Rw = out.Rl, out.pos, out.Rw
+    Rl = out.Rl
     nt = 3 if use_trans else 0
     root = sc.root
     for a in range(3):
@@ -100,12 +155,18 @@ def pose_at(x, chain, unk, out, sc):
             for b in range(3):
                 Rl[j, a, b] = (Rl0[j, a, 0] * E[0, b] + Rl0[j, a, 1] * E[1, b]
                                + Rl0[j, a, 2] * E[2, b])
-    if use_trans:
-        fk_into(chain.parents, chain.offsets, root, Rl, pos, Rw)
-        return
+
+
+@njit(cache=True, inline="always")
+def _pose_into(x, chain, unk, out, sc, joints):
+    """The rotations at x, then FK of ``joints`` (ascending) from their parents' frames: the
+    arithmetic of ``fk_into`` on those joints (the root, parent -1, at sc.root)."""
+    _set_rotations(x, unk, out, sc)
+    Rl, pos, Rw = out.Rl, out.pos, out.Rw
+    root = sc.root
     parents, offsets = chain.parents, chain.offsets
-    for i in range(sc.moved.shape[0]):
-        j = sc.moved[i]
+    for i in range(joints.shape[0]):
+        j = joints[i]
         p = parents[j]
         if p < 0:
             for a in range(3):

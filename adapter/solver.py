@@ -39,9 +39,10 @@ from adapter.residuals import (
     copy_flat,
     jacobian,
     moved_joints,
-    pose_at,
+    pose_at_all,
     residuals,
     start_pose,
+    term_joints,
 )
 
 __all__ = ["Chain", "ClearanceTerms", "LMSettings", "LimbTerms", "LimbWork", "PointTerms",
@@ -167,8 +168,10 @@ class LimbWork(NamedTuple):
     """The work arrays of ``solve_limbs``, allocated once (``limb_work``) and reused per frame."""
 
     Rl0: np.ndarray          # (J, 3, 3) start rotations (only the varied joints are read)
-    moved: np.ndarray        # (M,) int64, each limb's ``moved_joints`` one after the other
+    moved: np.ndarray        # (M,) int64, each limb's ``term_joints`` one after the other
     moved_start: np.ndarray  # (L + 1,) int64, where limb k's run of ``moved`` starts
+    moved_all: np.ndarray    # (K,) int64, each limb's ``moved_joints`` one after the other
+    moved_all_start: np.ndarray  # (L + 1,) int64, where limb k's run of ``moved_all`` starts
     pt_joint: np.ndarray     # (3,) int64, the point terms of the limb being solved
     pt_target: np.ndarray    # (3, 3) m
     pt_sw: np.ndarray        # (3,)
@@ -178,16 +181,29 @@ class LimbWork(NamedTuple):
     lm: tuple                # ``lm_work`` of a limb's 6 unknowns and 3 point terms
 
 
-def limb_work(chain: Chain, limb_joints: np.ndarray) -> LimbWork:
-    """``LimbWork`` for the limbs ``limb_joints`` (L, 2) of a skeleton (built once per adapter)."""
+def limb_work(chain: Chain, limb_joints: np.ndarray, effectors: np.ndarray) -> LimbWork:
+    """``LimbWork`` for the limbs ``limb_joints`` (L, 2) with end effectors ``effectors`` (L,)
+    of a skeleton (built once per adapter; ``solve_limbs`` must get the same limbs)."""
     limb_joints = np.ascontiguousarray(limb_joints, dtype=np.int64)
-    moved = [moved_joints(chain.ancestor, limb_joints[k]) for k in range(len(limb_joints))]
-    start = np.cumsum([0] + [len(mk) for mk in moved]).astype(np.int64)
+    anc, e_i = chain.ancestor, np.zeros(0, dtype=np.int64)
+    L = len(limb_joints)
+    # a limb's point terms are on its end effector and its middle joint: the iterations update
+    # the joints from the ball joint down to the effector, the solution all below the ball joint
+    moved = [term_joints(anc, limb_joints[k], False,
+                         np.array([effectors[k], limb_joints[k, 1]], dtype=np.int64), e_i, e_i)
+             for k in range(L)]
+    moved_all = [moved_joints(anc, limb_joints[k]) for k in range(L)]
     n = 3 * limb_joints.shape[1]
     J = chain.parents.shape[0]
-    return LimbWork(np.zeros((J, 3, 3)), np.concatenate(moved).astype(np.int64), start,
+    return LimbWork(np.zeros((J, 3, 3)), *_runs(moved), *_runs(moved_all),
                     np.zeros(3, dtype=np.int64), np.zeros((3, 3)), np.zeros(3), np.zeros(3),
                     np.zeros((3, 3)), np.zeros((3, 3)), lm_work(n, 3 * 3 + 2 * n))
+
+
+def _runs(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """int64 arrays one after the other and where each starts (len + 1,)."""
+    start = np.cumsum([0] + [len(a) for a in arrays]).astype(np.int64)
+    return np.concatenate(arrays).astype(np.int64), start
 
 
 #: rad or m: the LM stops when a trial step is smaller than this in every component (a larger
@@ -290,7 +306,10 @@ def solve_lm(chain_t, unk_t, pts_t, rch_t, clr_t, reg_t, lm_t, x, out_t):
     m = 3 * pts.joint.shape[0] + n_rc + n_cl + 2 * n
     sc = Scratch(np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.zeros((n_rc, 3)),
                   np.zeros(n_rc, dtype=np.bool_), np.empty((n_cl, 3)),
-                  np.zeros(n_cl, dtype=np.bool_), moved_joints(chain.ancestor, unk.joints))
+                  np.zeros(n_cl, dtype=np.bool_),
+                  term_joints(chain.ancestor, unk.joints, unk.use_trans, pts.joint, rch.base,
+                              clr.joint),
+                  moved_joints(chain.ancestor, unk.joints))
     start_pose(chain, unk, out)
     _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, lm_work(n, m))
 
@@ -375,7 +394,7 @@ def _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, wk):
             break
     for k in range(n):
         x[k] = cur[k]
-    pose_at(cur, chain, unk, out, sc)
+    pose_at_all(cur, chain, unk, out, sc)
     out.info[0] = it
     out.info[1] = e0
     out.info[2] = cost
@@ -418,7 +437,8 @@ def solve_limbs_t(chain_t, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm_t,
             w.pt_target[2, a] = limbs.mid_target[k, a]
         w.pt_sw[0], w.pt_sw[1], w.pt_sw[2] = limbs.sw[k, 0], limbs.sw[k, 1], limbs.mid_sw[k]
         sc = Scratch(w.root, w.E, w.Jr, e_p, e_b, e_p, e_b,
-                     w.moved[w.moved_start[k]:w.moved_start[k + 1]])
+                     w.moved[w.moved_start[k]:w.moved_start[k + 1]],
+                     w.moved_all[w.moved_all_start[k]:w.moved_all_start[k + 1]])
         _lm_core(chain, Unknowns(root, w.Rl0, limbs.joints[k], False), pts, rch, clr,
                  Regularisation(pose_sw, temporal_sw, x_prev[k]), lm, x[k],
                  PoseBuffers(out.Rl, out.pos, out.Rw, info[k]), sc, w.lm)

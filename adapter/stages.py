@@ -127,7 +127,8 @@ class Workspace:
         self.out_limb = PoseBuffers(self.Rl, self.pos, self.Rw, np.zeros(3))
         self.out_limb_t = tuple(self.out_limb)
         self.out_t = tuple(self.out)  # as the compiled stages take it (plain tuple: fast dispatch)
-        self.limb_work = tuple(limb_work(km.chain, joints.limb_joints))  # solve_limbs' work
+        # solve_limbs' work arrays (allocated here once)
+        self.limb_work = tuple(limb_work(km.chain, joints.limb_joints, joints.effectors))
         self.limb_total = np.zeros(3)  # the limb stage's info summed over the limbs
 
     def clear_warm_starts(self) -> None:

@@ -22,6 +22,7 @@ import math
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from mjcf_scenes.geometry import polygon_signed_distance
 
@@ -58,9 +59,9 @@ class HeldPose(NamedTuple):
 class StreamGuard:
     """Checks each streamed frame and keeps the teleport bookkeeping.
 
-    The per-frame cost is a handful of numpy reductions over the (J, 4) rotations (squared
-    norms, the dot with the previous frame) and Python arithmetic on the root; the exact
-    per-joint tests run only when a reduction says a frame may be faulty.
+    The per-frame cost is one compiled pass over the (J, 4) rotations (``_rotation_checks``:
+    finiteness, squared norms, the flip test against the previous good frame, a copy) and
+    Python arithmetic on the root.
     """
 
     def __init__(self, n_joints: int, teleport_distance: float, teleport_accept: int,
@@ -70,7 +71,9 @@ class StreamGuard:
         self.teleport_distance = float(teleport_distance)
         self.teleport_accept = int(teleport_accept)
         self.room = None if room is None else np.asarray(room, float)[:, :2]
-        self._last_rots = np.empty((n_joints, 4))
+        self._last_rots = np.zeros((n_joints, 4))
+        self._rots = np.zeros((n_joints, 4))  # this frame's rotations (swapped in when good)
+        self._n2 = np.ones(n_joints)  # this frame's squared quaternion norms
         self.reset()
 
     def reset(self) -> None:
@@ -84,20 +87,26 @@ class StreamGuard:
         # within (ROOM_MARGIN_M - sd) of the anchor is inside the margin without a computation
         self._anchor: tuple[float, float, float] | None = None
 
+    def warm_up(self) -> None:
+        """Load (or compile) the rotation kernel now, not in the first frame (state unchanged)."""
+        _rotation_checks(self._last_rots.copy(), self._last_rots, self._last_n2, self._rots,
+                         self._n2)
+
     def check(self, frame: Any) -> Verdict:
         """The fault of ``frame`` (a Frame or None), updating the teleport state."""
         if frame is None:
             return Verdict("missing")
-        root, rots = np.asarray(frame.root_pos, float), np.asarray(frame.rotations, float)
+        root = np.asarray(frame.root_pos, float)
+        rots = np.ascontiguousarray(frame.rotations, float)
         if root.shape != (3,) or rots.shape != (self.n_joints, 4):
             return Verdict("bad_shape")
         x, y, z = root.tolist()
-        n2 = np.einsum("ij,ij->i", rots, rots)  # NaN / inf anywhere in rots reaches n2
-        lo, hi = float(n2.min()), float(n2.max())
-        root_ok = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
-        if not (root_ok and _N2_LO <= lo and hi <= _N2_HI):
-            if not (root_ok and np.isfinite(rots).all()):
-                return Verdict("nan_input")
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            return Verdict("nan_input")
+        code = _rotation_checks(rots, self._last_rots, self._last_n2, self._rots, self._n2)
+        if code == _NOT_FINITE:
+            return Verdict("nan_input")
+        if code == _BAD_NORM:
             return Verdict("bad_quaternion")  # |1 - |q|| > QUAT_NORM_TOL
         if max(abs(x), abs(y), abs(z)) > FAR_ROOT_M:
             return Verdict("far_root")
@@ -119,19 +128,14 @@ class StreamGuard:
         self._candidate = None
         self._count = 0
         self._last_root = (x, y, z)
-        events: tuple[str, ...] = ()
-        if self._have_rots and not restart:
-            # a turn of theta between unit quaternions q, p: |<q, p>| = cos(theta / 2); norms
-            # are within QUAT_NORM_TOL of 1, so min |<q, p>| >= cos * (1 + tol)^2 rules out a
-            # flip without normalising; otherwise the exact per-joint test
-            dots = np.abs(np.einsum("ij,ij->i", rots, self._last_rots))
-            if float(dots.min()) < _FLIP_COS * _N2_HI and np.any(
-                    dots * dots < _FLIP_COS ** 2 * n2 * self._last_n2):
-                events = ("flip",)
-        np.copyto(self._last_rots, rots)
-        self._last_n2 = n2
+        flip = code == _FLIP and self._have_rots and not restart
+        # this frame becomes the previous one: swap the buffers the kernel filled
+        self._last_rots, self._rots = self._rots, self._last_rots
+        self._last_n2, self._n2 = self._n2, self._last_n2
         self._have_rots = True
-        return Verdict(None, restart, events)
+        if flip:
+            return Verdict(None, restart, ("flip",))
+        return _GOOD if not restart else Verdict(None, True)
 
     def _outside_room(self, x: float, y: float) -> bool:
         """Whether the root (x, y) m is more than ROOM_MARGIN_M outside the local room."""
@@ -144,6 +148,47 @@ class StreamGuard:
 
 
 _N2_LO, _N2_HI = (1.0 - QUAT_NORM_TOL) ** 2, (1.0 + QUAT_NORM_TOL) ** 2  # |q|^2 bounds
+_OK, _NOT_FINITE, _BAD_NORM, _FLIP = 0, 1, 2, 3  # the codes of _rotation_checks
+_GOOD = Verdict(None)
+
+
+@njit(cache=True)
+def _rotation_checks(rots, last_rots, last_n2, rots_out, n2):
+    """One pass over the rotations (J, 4): _NOT_FINITE (NaN or inf anywhere), _BAD_NORM (a
+    squared norm outside [_N2_LO, _N2_HI]), _FLIP (a joint turned by more than FLIP_DEG from
+    last_rots, whose squared norms are last_n2) or _OK; rots_out = rots and n2 (J,) their
+    squared norms.
+
+    A turn of theta between unit quaternions q, p has |<q, p>| = cos(theta / 2); norms are
+    within QUAT_NORM_TOL of 1, so min |<q, p>| >= cos * (1 + tol)^2 rules out a flip without
+    normalising; otherwise the exact per-joint test |<q, p>|^2 < cos^2 |q|^2 |p|^2.
+    """
+    finite, in_range = True, True
+    dmin = np.inf
+    for j in range(rots.shape[0]):
+        s, d = 0.0, 0.0
+        for a in range(4):
+            q = rots[j, a]
+            rots_out[j, a] = q
+            finite &= np.isfinite(q)
+            s += q * q
+            d += q * last_rots[j, a]
+        n2[j] = s
+        in_range &= _N2_LO <= s and s <= _N2_HI
+        dmin = min(dmin, abs(d))
+    if not finite:
+        return _NOT_FINITE
+    if not in_range:
+        return _BAD_NORM
+    if dmin < _FLIP_COS * _N2_HI:
+        lim = _FLIP_COS ** 2
+        for j in range(rots.shape[0]):
+            d = 0.0
+            for a in range(4):
+                d += rots[j, a] * last_rots[j, a]
+            if d * d < lim * n2[j] * last_n2[j]:
+                return _FLIP
+    return _OK
 
 
 def _dist(x: float, y: float, z: float, p: tuple[float, float, float]) -> float:
