@@ -18,6 +18,8 @@ Units: metres. Signs: depth >= 0 (0 = not penetrating); distances and heights ar
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -193,7 +195,30 @@ class Probe:
                              f"avatar has {self.skeleton.n_joints}")
         return self._run(self.avatar.qpos_of(motion.root_pos, motion.rotations), per_geom)
 
+    @contextlib.contextmanager
+    def _key_contacts_only(self) -> Iterator[None]:
+        """Within the block, mj_collision collides only key-joint geoms with furniture: the only
+        contacts a ``per_geom=False`` run reads (its depths are exact, from the geom poses, and
+        its contact depth is not kept). Each contact depends on its pair alone, so those read
+        are the same; the floor's and the other limbs' (most of a frame's) are not made."""
+        m = self.model
+        off = np.ones(m.ngeom, bool)
+        off[self._exact.furn] = False
+        off[self.avatar.geom_ids[self._key_local]] = False
+        saved = m.geom_contype[off].copy(), m.geom_conaffinity[off].copy()
+        m.geom_contype[off], m.geom_conaffinity[off] = 0, 0
+        try:
+            yield
+        finally:
+            m.geom_contype[off], m.geom_conaffinity[off] = saved
+
     def _run(self, Q: np.ndarray, per_geom: bool = True) -> ProbeResult:
+        if per_geom:
+            return self._run_chunks(Q, True)
+        with self._key_contacts_only():
+            return self._run_chunks(Q, False)
+
+    def _run_chunks(self, Q: np.ndarray, per_geom: bool) -> ProbeResult:
         bad = ~np.isfinite(Q).all(axis=1)
         if bad.any():  # MuJoCo's collision code segfaults on NaN geom poses: refuse them
             first = np.flatnonzero(bad)

@@ -185,3 +185,26 @@ def test_pruned_probe_equals_every_pair_measured(cmu_dir, monkeypatch, pair, sid
     assert fast.furniture_depth.max() > 0.01  # it penetrates somewhere
     near = (fast.key_dist > 0.0) & (fast.key_dist < fast.distmax)
     assert near.sum() > 100  # and the distance pass has work to do
+
+
+def test_reduced_probe_equals_the_per_geom_one_and_restores_the_model(cmu_dir):
+    """per_geom=False collides only key geoms with furniture (its only contacts read): its
+    arrays equal the full run's (depth reduced over the geoms), and the model's collision
+    flags are as before afterwards."""
+    from bench.pipeline import load_clip, place_clip
+    from mjcf_scenes.loader import load_pair, pair_dir
+
+    scenes = load_pair(pair_dir("office"))
+    m = place_clip(load_clip(cmu_dir / "02_01.bvh"), scenes).motion
+    probe = Probe(scenes.remote, m.skeleton, roles_for(m.skeleton))
+    flags = probe.model.geom_contype.copy(), probe.model.geom_conaffinity.copy()
+    full = probe.measure_motion(m, per_geom=True)
+    reduced = probe.measure_motion(m, per_geom=False)
+    np.testing.assert_array_equal(probe.model.geom_contype, flags[0])
+    np.testing.assert_array_equal(probe.model.geom_conaffinity, flags[1])
+    for f in ("key_dist", "lowest", "key_height", "joint_pos", "foot_points"):
+        np.testing.assert_array_equal(getattr(reduced, f), getattr(full, f), err_msg=f)
+    np.testing.assert_array_equal(reduced.depth[:, 0], full.depth.max(axis=1))
+    assert reduced.contact_depth is None and full.contact_depth[..., 0].max() > 0  # floor
+    contact = (full.key_dist > 0) & (full.key_dist < 0.03)  # within the key geoms' margin
+    assert contact.sum() > 10  # key_dist from contacts is exercised
