@@ -41,6 +41,7 @@ from adapter.clearance import LimbClearance
 from adapter.config import AdapterConfig
 from adapter.errors import AdapterError
 from adapter.fast_targets import FastTargets
+from adapter.footprint import Footprints
 from adapter.importance import importance
 from adapter.kinematics import KinematicModel, fk_into, mats_to_quats, quats_to_mats
 from adapter.limb_targets import MiddleTargets
@@ -120,6 +121,8 @@ class Adapter:
         self.fast_targets = FastTargets.build(self.local_scene, mapping, self.object_names,
                                               self.joints.key, self.joints.points,
                                               self.joints.fwd_local, self._deltas, cfg)
+        self.footprints = Footprints(cfg, [pair.local.objects[n] for n in self.object_names],
+                                     [pair.remote.objects[n] for n in self.object_names])
         self.middles = MiddleTargets(cfg, self.joints.limb_joints, self.joints.effectors,
                                      self.local_scene, mapping, self.object_names)
         self.key = self.joints.key        # root, lhand, rhand, lfoot, rfoot
@@ -142,6 +145,7 @@ class Adapter:
         """Forget the stream: warm starts, blend state, fault state, history."""
         self.ws.clear_warm_starts()
         self.blend.reset()
+        self.footprints.reset()
         self.guard.reset()
         self._last_heading = np.array([1.0, 0.0])
         self._last_good: AvatarFrame | None = None
@@ -202,6 +206,7 @@ class Adapter:
         if verdict.restart:  # a teleport accepted: the temporal state starts over
             self.ws.clear_warm_starts()
             self.blend.reset()
+            self.footprints.reset()
         if verdict.fault is not None:
             held = held_pose(verdict.fault, self._last_good, self.km.n_joints)
             ms = 1e3 * (time.perf_counter() - t_start)
@@ -229,6 +234,7 @@ class Adapter:
         # Sec. 5.1 / 5.2: global placement by F_P (root, yaw) and the key-joint targets
         key_pos = self._user_pose(frame)
         c, omega, _, targets_P, yaw, targets_O = self._targets(key_pos, flags)
+        self.footprints(key_pos, targets_P, dt)  # beyond the paper (issue #16)
         c_name = None if c is None else self.object_names[c]
         # Sec. 7: M_init, the user pose with the root at its F_P target, yaw-rotated
         Rz = initial_pose(ws, jt.root, yaw)

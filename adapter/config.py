@@ -169,6 +169,22 @@ class AdapterConfig:
     # hand_length): CMU corridor corpus (tps) 212 -> 88 locomotion collision frames (05_01 / 13_10
     # 43 / 153 -> 26 / 60), jerk unchanged, contact recall kept, office clip without collisions.
     hand_capsule: tuple[float, float] = (0.018, 0.08)
+    # Beyond the paper (issue #16): the feet's F_P targets (Sec. 5.1) keep about as much
+    # distance from each piece's remote footprint (its bounding rectangle in its own frame, in
+    # the floor plane) as the user's feet have from the local one, up to this margin (m); a foot
+    # the user put on or inside a footprint keeps the mapping (adapter/footprint.py). F_P does
+    # not keep distances near a turned piece. 0 = paper (off). Default 0.3, measured (office,
+    # tps, default clip, size 0, chair_1 turned): yaw -90 / +90 score 4.33 / 4.56 -> 5.0 / 4.81,
+    # shins in the seat 2.5 / 2.0 -> 0.7 / 0 cm, 33 / 15 -> 0 collision frames (0.2 left -90 at
+    # 2.5 cm); larger rooms unchanged, size -20 % stride 0.226 -> 0.219 m (user 0.29).
+    footprint_margin: float = 0.3
+    # Beyond the paper (issue #16): the root's F_P target gets the same push where both feet get
+    # it, so the pelvis stays above the pushed feet (feet only at yaw +90 the legs lean and the
+    # planted foot floats 1 cm).
+    footprint_root: bool = True
+    # Beyond the paper (issue #16): the most the footprint correction changes per second (m/s),
+    # 8 mm a frame at 120 fps: a target crossing a footprint's core slides instead of jumping.
+    footprint_rate: float = 1.0
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0
@@ -189,7 +205,7 @@ class AdapterConfig:
             raise ConfigError(f"config: refine_mode must be one of {REFINE_MODES}, "
                               f"got {self.refine_mode!r}")
         positive = ("beta", "delta_root", "delta_end_effector", "limb_clearance_rate",
-                    "delta_mid_limb")
+                    "delta_mid_limb", "footprint_rate")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -207,7 +223,7 @@ class AdapterConfig:
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
                   "lambda_clearance", "lambda_clearance_ref", "solver_tol",
-                  "limb_clearance_lead", "lambda_mid_limb")
+                  "limb_clearance_lead", "lambda_mid_limb", "footprint_margin")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

@@ -127,7 +127,8 @@ def test_compiled_clearance_equals_the_numpy_loops_on_generated_clips(skel) -> N
 
     clip, office = default_clip()
     sweep, box = edge_sweep(skel, 0.05)
-    alone = AdapterConfig(lambda_mid_limb=0.0)  # the episodes as the clearance alone meets them
+    # the episodes as the clearance alone meets them (no knee targets, no footprint push)
+    alone = AdapterConfig(lambda_mid_limb=0.0, footprint_margin=0.0)
     for pair, motion, cfg, episodes in (
             (office, clip.motion.slice(1540, 1620), alone, 20),
             (office, clip.motion.slice(2060, 2110), alone, 6),
@@ -187,7 +188,7 @@ def test_the_hand_beyond_the_wrist_is_kept_out_of_the_cabinets(cmu_dir) -> None:
     pair = load_pair_arg("corridor")
     user = prepare_clip(cmu_dir / "05_01.bvh", pair).motion.slice(200, 320)
     roles = roles_for(user.skeleton)
-    cfg = AdapterConfig(hand_capsule=HAND)
+    cfg = AdapterConfig(hand_capsule=HAND, footprint_margin=0.0)  # the clearance alone
     off = Adapter(pair, user.skeleton, roles, cfg.replace(hand_capsule=(0.018, 0.0))).run(user)
     on = Adapter(pair, user.skeleton, roles, cfg).run(user)
     d_off, d_on = hand_depth(off, roles, pair.remote), hand_depth(on, roles, pair.remote)
