@@ -5,7 +5,9 @@ median and the median of the per-clip p99 (ms per frame, wall time around ``step
 the process CPU time, the method's own cost whatever else the machine runs), furniture
 penetration as the median and the worst clip's maximum (m), locomotion collisions summed
 (frames), contact recall as the mean over clips whose user has contacts, jerk as the median of
-the clips' means (m/s^3), and the frames a method's faults held. The user's own values (same
+the clips' means (m/s^3), the most a joint moves in one frame beyond the user's same joint
+(metrics.joint_step_excess, m per 1/120 s: median clip and worst clip), and the frames a
+method's faults held. The user's own values (same
 clips) are the first line.
 """
 
@@ -28,6 +30,8 @@ SUMMARY_COLUMNS = (
     ("collision_frames", "loco. collisions (frames)", "{:.0f}"),
     ("contact_recall_mean", "contact recall mean", "{:.2f}"),
     ("jerk_median", "jerk median (m/s^3)", "{:.1f}"),
+    ("joint_step_median_m", "joint step beyond user's, median clip (m)", "{:.3f}"),
+    ("joint_step_worst_m", "joint step beyond user's, worst clip (m)", "{:.3f}"),
     ("held_frames", "held frames", "{:.0f}"),
 )
 
@@ -66,6 +70,11 @@ def _summary(rows: Sequence[dict[str, Any]], side: str) -> dict[str, float]:
         "collision_frames": sum(_vals(rows, f"{side}_locomotion_collision_frames")),
         "contact_recall_mean": sum(recall) / len(recall) if recall else math.nan,
         "jerk_median": _median(_vals(rows, f"{side}_jerk_mean")),
+        # avatar only: the most a joint moves in a frame beyond the user's (metrics.smoothness)
+        "joint_step_median_m": _median(_vals(rows, "avatar_joint_step_excess_max_m"))
+        if side == "avatar" else math.nan,
+        "joint_step_worst_m": max(_vals(rows, "avatar_joint_step_excess_max_m"), default=math.nan)
+        if side == "avatar" else math.nan,
         "held_frames": sum(_vals(rows, "method_fault_frames")) if side == "avatar" else math.nan,
     }
 
