@@ -111,9 +111,14 @@ def term_joints(anc, var_joints, use_trans, pts_joint, rch_base, clr_joint):
 
 @njit(cache=True, inline="always")
 def start_pose(chain, unk, out):
-    """out.Rl = Rl0 and its full FK at root0: the state ``pose_at`` updates incrementally."""
+    """out.Rl = Rl0 and its full FK at root0: the state ``pose_at`` updates incrementally.
+
+    With the root translation an unknown every joint moves with x: ``pose_at`` recomputes all
+    that the terms read (from the root down) and ``pose_at_all`` the rest, so the FK is left out.
+    """
     copy_flat(out.Rl, unk.Rl0)
-    fk_into(chain.parents, chain.offsets, unk.root0, out.Rl, out.pos, out.Rw)
+    if not unk.use_trans:
+        fk_into(chain.parents, chain.offsets, unk.root0, out.Rl, out.pos, out.Rw)
 
 
 @njit(cache=True, inline="always")

@@ -282,12 +282,11 @@ def _damped_step(H, g, mu, L, dx):
 @njit(cache=True)
 def lm_work(n, m):
     """The work arrays of one LM solve of n unknowns and m residual rows, as ``_lm_core`` takes
-    them: r (m,), Jm (m, n), zero (n,), cur (n,), Jc (m, n), rc (m,), trial (n,), H (n, n),
-    g (n,), L (n, n), dx (n,). Jm and Jc are allocated zero (their pose and temporal rows stay 0
-    off the diagonal however often they are reused) and zero stays 0."""
-    return (np.empty(m), np.zeros((m, n)), np.zeros(n), np.empty(n), np.zeros((m, n)),
-            np.empty(m), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((n, n)),
-            np.empty(n))
+    them: r (m,), Jc (m, n), zero (n,), cur (n,), rc (m,), trial (n,), H (n, n), g (n,),
+    L (n, n), dx (n,). Jc is allocated zero (its pose and temporal rows stay 0 off the diagonal
+    however often it is reused) and zero stays 0."""
+    return (np.empty(m), np.zeros((m, n)), np.zeros(n), np.empty(n), np.empty(m), np.empty(n),
+            np.empty((n, n)), np.empty(n), np.empty((n, n)), np.empty(n))
 
 
 @njit(cache=True)
@@ -319,18 +318,19 @@ def _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, wk):
     """The LM iterations (NamedTuple groups, Scratch sc, ``lm_work`` wk sized for this problem)
     from the start pose already in out (out.pos/Rw its FK, out.Rl = Rl0 at every varied joint).
 
-    A trial step costs its residuals only; the Jacobian is computed where a step is accepted.
+    A trial step costs its residuals only; the Jacobian is computed at the current point when
+    an iteration needs it (not at a start point the warm start replaces, not after the last
+    accepted step): the numbers of computing it at every accepted step.
     """
-    r, Jm, zero, cur, Jc, rc, trial, H, g, L, dx = wk
+    r, Jc, zero, cur, rc, trial, H, g, L, dx = wk
     n = x.shape[0]
     m = r.shape[0]
     e0 = residuals(zero, chain, unk, pts, rch, clr, reg, out, r, sc)
-    jacobian(zero, chain, unk, pts, rch, clr, reg, out, Jm, sc)
     for k in range(n):
         cur[k] = 0.0
     cost = e0
-    copy_flat(Jc, Jm)
     copy_flat(rc, r)
+    at_cur = True  # out and sc hold the residuals' evaluation at cur (the Jacobian reads them)
     warm = False
     for k in range(n):
         if x[k] != 0.0:
@@ -338,16 +338,19 @@ def _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, wk):
     if warm:
         ew = residuals(x, chain, unk, pts, rch, clr, reg, out, r, sc)
         if ew < cost:
-            jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc)
             for k in range(n):
                 cur[k] = x[k]
             cost = ew
-            copy_flat(Jc, Jm)
             copy_flat(rc, r)
+        else:
+            at_cur = False
     mu = -1.0
     it = 0
     tol = lm.tol
     while it < lm.max_iter and cost > 0.0:
+        if not at_cur:  # the same inputs: the same numbers as when cur was evaluated
+            residuals(cur, chain, unk, pts, rch, clr, reg, out, r, sc)
+        jacobian(cur, chain, unk, pts, rch, clr, reg, out, Jc, sc)
         _normal_equations(Jc, rc, m - 2 * n, H, g)
         gmax = 0.0
         hmax = 0.0
@@ -376,6 +379,7 @@ def _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, wk):
             if step < STEP_TOL:  # steps only shrink as mu grows: x is final to STEP_TOL
                 break
             c_new = residuals(trial, chain, unk, pts, rch, clr, reg, out, r, sc)
+            at_cur = False
             if c_new < cost:
                 accepted = True
                 break
@@ -383,12 +387,11 @@ def _lm_core(chain, unk, pts, rch, clr, reg, lm, x, out, sc, wk):
         it += 1
         if not accepted:
             break
-        jacobian(trial, chain, unk, pts, rch, clr, reg, out, Jm, sc)
         decrease = cost - c_new
         copy_flat(cur, trial)
         cost = c_new
-        copy_flat(Jc, Jm)
         copy_flat(rc, r)
+        at_cur = True  # the accepted trial was the last evaluation
         mu = max(mu * 0.3, 1e-12)
         if decrease <= tol * (1.0 + cost):
             break
