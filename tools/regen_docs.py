@@ -5,7 +5,7 @@ resumable ``avatar-bench`` run, so a rerun after an interruption continues) and 
 measured between ``<!-- NAME:start -->`` / ``<!-- NAME:end -->`` markers, so the documents cannot
 silently drift from the code::
 
-    python tools/regen_docs.py studies [--out out/docs]   # docs/STUDIES.md + docs/figures/*.png
+    python tools/regen_docs.py studies [--out out/docs]   # docs/STUDIES.md + figures, README's region
     python tools/regen_docs.py corpus  [--out out/docs]   # README.md + docs/CORPUS.md corpus blocks
     python tools/regen_docs.py perf    [--out out/docs]   # README.md's performance table
 
@@ -94,6 +94,8 @@ def study_blocks(out: Path, workers: str) -> dict[str, str]:
         for src, dst in figs.items():
             shutil.copyfile(rep / "plots" / src, figures / dst)
         blocks[f"study-{name}"] = globals()[f"_block_{name}"](rows)
+        if name == "grid":
+            blocks["study-region"] = _block_region(rows)
     return blocks
 
 
@@ -159,6 +161,18 @@ def _block_grid(rows: list[dict[str, Any]], *_: Any) -> str:
                      f"{f'{100 * sr[0]:+.0f}..{100 * sr[1]:+.0f} %' if sr else 'none'} | "
                      f"{n_ok} of {n} | {ys} | {ss} |")
     return "\n".join(lines)
+
+
+def _range(r: tuple[float, float] | None, scale: float, unit: str) -> str:
+    return f"{scale * r[0]:+.0f}..{scale * r[1]:+.0f} {unit}" if r else "none"
+
+
+def _block_region(rows: list[dict[str, Any]]) -> str:
+    """README's short form of the grid: each method's acceptable ranges next to the paper's."""
+    body = [["paper (Sec. 9.5)", "-90..+60 deg", "-40..+70 %"]]
+    for m, reg in sorted(acceptable_region(rows).items()):
+        body.append([m, _range(reg["yaw_range_deg"], 1, "deg"), _range(reg["size_range"], 100, "%")])
+    return _table(["", "orientation (size 0)", "room size (yaw 0)"], body)
 
 
 def corpus_blocks(out: Path, workers: str) -> dict[str, str]:
@@ -258,7 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if a.what == "studies":
-        return write(study_blocks(out, a.workers), [REPO / "docs" / "STUDIES.md"], a.check)
+        return write(study_blocks(out, a.workers), [REPO / "docs" / "STUDIES.md", REPO / "README.md"],
+                     a.check)
     if a.what == "perf":
         return write(perf_blocks(out, a.workers), [REPO / "README.md"], a.check)
     return write(corpus_blocks(out, a.workers), [REPO / "README.md", REPO / "docs" / "CORPUS.md"],
