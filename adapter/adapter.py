@@ -43,7 +43,7 @@ from adapter.errors import AdapterError
 from adapter.fast_targets import FastTargets
 from adapter.footprint import Footprints
 from adapter.importance import importance
-from adapter.kinematics import KinematicModel, fk_into, mats_to_quats, quats_to_mats
+from adapter.kinematics import KinematicModel, fk_into, mats_to_quats, pose_into
 from adapter.limb_targets import MiddleTargets
 from adapter.mapping.space import SpaceMapping
 from adapter.motion.skeleton import Frame, Motion, Skeleton
@@ -280,9 +280,9 @@ class Adapter:
     def _user_pose(self, frame: Frame) -> np.ndarray:
         """User FK into the workspace; the key-joint positions (5, 3) m."""
         ws, km = self.ws, self.km
-        quats_to_mats(np.ascontiguousarray(frame.rotations, dtype=float), ws.Rl_user)
-        fk_into(km.parents, km.offsets, np.asarray(frame.root_pos, dtype=float), ws.Rl_user,
-                ws.pos_user, ws.Rw_user)
+        pose_into(np.ascontiguousarray(frame.rotations, dtype=float),
+                  np.asarray(frame.root_pos, dtype=float), km.parents, km.offsets, ws.Rl_user,
+                  ws.pos_user, ws.Rw_user)
         return ws.pos_user[self.joints.key]
 
     def _targets(self, key_pos: np.ndarray, flags: list[str]

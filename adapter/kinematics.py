@@ -172,6 +172,15 @@ def fk_into(parents: np.ndarray, offsets: np.ndarray, root_pos: np.ndarray, Rl: 
         fk_joint_into(j, parents[j], offsets, Rl, pos, Rw)
 
 
+@njit(cache=True)
+def pose_into(q: np.ndarray, root_pos: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
+              Rl: np.ndarray, pos: np.ndarray, Rw: np.ndarray) -> None:
+    """``quats_to_mats`` of the wxyz quaternions q (J, 4) into Rl, then ``fk_into`` at root_pos
+    (3,) m into pos / Rw: a frame's pose in one call."""
+    quats_to_mats(q, Rl)
+    fk_into(parents, offsets, root_pos, Rl, pos, Rw)
+
+
 class KinematicModel:
     """Rest data of a skeleton cached for the hot path (arrays in numba-friendly dtypes).
 

@@ -108,7 +108,7 @@ class LimbTerms(NamedTuple):
     effectors: np.ndarray  # (L,) int64, the hand or foot
     targets: np.ndarray    # (L, 2, 3) m, of E_o and of E_f (or the arm keep term)
     sw: np.ndarray         # (L, 2) square-root weights of those two terms
-    active: np.ndarray     # (L,) bool, limbs to solve (the others get x = 0)
+    active: np.ndarray     # (L,) bool, limbs to solve (the others get x = 0 unless mid_sw > 0)
     # beyond the paper (adapter.limb_targets): a point term on the middle joint (knee, elbow)
     mid_target: np.ndarray  # (L, 3) m
     mid_sw: np.ndarray      # (L,) square-root weight, 0 = the paper
@@ -154,7 +154,8 @@ def solve_limbs(chain: Chain, root: np.ndarray, limbs: LimbTerms, pose_sw: float
     ``limbs`` holds each limb's two joints, end effector, the targets and square-root weights
     of its two point terms (E_o and E_f or the arm keep term) and of the middle joint's point
     term (beyond the paper, adapter.limb_targets); x / x_prev (L, 6) are warm
-    starts (in/out) and previous solutions; limbs with active[k] False are skipped
+    starts (in/out) and previous solutions; limbs with active[k] False and no middle-joint
+    term (mid_sw[k] 0) are skipped
     (x[k] = 0). out.Rl is updated in place and out.pos/Rw must hold its FK at ``root`` on entry
     (each limb starts from them, as ``start_pose`` would set them): on return they hold the FK
     of the solved pose. out.info is not used; info (L, 3) per limb. ``work`` (``limb_work``)
@@ -418,7 +419,7 @@ def solve_limbs_t(chain_t, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm_t,
     clr = ClearanceTerms(np.zeros(0, dtype=np.int64), e_p, e_p, e_v, e_v)
     pts = PointTerms(w.pt_joint, w.pt_target, w.pt_sw)
     for k in range(limbs.joints.shape[0]):
-        if not limbs.active[k]:
+        if not (limbs.active[k] or limbs.mid_sw[k] > 0):
             for a in range(x.shape[1]):
                 x[k, a] = 0.0
             for a in range(info.shape[1]):

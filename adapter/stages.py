@@ -286,9 +286,8 @@ def limb_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
     _limb_terms_into(km.parents, km.offsets, root1, ws.Rl, ws.pos, ws.Rw, joints.effectors, omega,
                      targets_P, targets_O, use_o * cfg.lambda_o_limb, cfg.lambda_f, cfg.use_Ef,
                      cfg.keep_user_pose, tmp, ws.x_limb, ws.x_limb_prev, tgt, sw, active)
-    if mid is not None:  # beyond the paper: knees and elbows (adapter.limb_targets)
-        mid.fill(ws.pos, tgt, ws.mid_target, ws.mid_sw)
-        active |= ws.mid_sw > 0
+    if mid is not None:  # beyond the paper: knees and elbows (adapter.limb_targets); a limb
+        mid.fill(ws.pos, tgt, ws.mid_target, ws.mid_sw)  # with mid_sw > 0 is solved too
     else:
         ws.mid_sw[:] = 0.0
     # ws.pos/Rw hold the FK of ws.Rl at root1 (_limb_terms_into): the solve starts from it and

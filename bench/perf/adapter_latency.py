@@ -18,7 +18,7 @@ import numpy as np
 
 from adapter.adapter import STAGES, Adapter
 from adapter.config import AdapterConfig
-from adapter.kinematics import fk_into, quats_to_mats
+from adapter.kinematics import pose_into
 from adapter.motion.roles import roles_for
 from adapter.motion.skeleton import Motion
 
@@ -32,8 +32,8 @@ def _lower_bound_ms(ad: Adapter, motion: Motion, frames: np.ndarray) -> np.ndarr
     out = np.empty(len(frames))
     for k, i in enumerate(frames):
         t0 = time.perf_counter()
-        quats_to_mats(np.ascontiguousarray(motion.rotations[i]), Rl)
-        fk_into(km.parents, km.offsets, motion.root_pos[i], Rl, pos, Rw)
+        pose_into(np.ascontiguousarray(motion.rotations[i]), motion.root_pos[i], km.parents,
+                  km.offsets, Rl, pos, Rw)
         key = pos[ad.key]
         pts = np.vstack([key, key[:1]])
         ad.mapping.floor.map(pts)
