@@ -173,11 +173,11 @@ class AdapterConfig:
     # distance from each piece's remote footprint (its bounding rectangle in its own frame, in
     # the floor plane) as the user's feet have from the local one, up to this margin (m); a foot
     # the user put on or inside a footprint keeps the mapping (adapter/footprint.py). F_P does
-    # not keep distances near a turned piece. 0 = paper (off). Default 0.3, measured (office,
-    # tps, default clip, size 0, chair_1 turned): yaw -90 / +90 score 4.33 / 4.56 -> 5.0 / 4.81,
-    # shins in the seat 2.5 / 2.0 -> 0.7 / 0 cm, 33 / 15 -> 0 collision frames (0.2 left -90 at
+    # not keep distances near a turned piece. 0 = paper (off). Default 0.33, measured (office,
+    # tps, default clip, size 0, chair_1 turned): yaw -90 / +90 score 4.33 / 4.56 -> 5.0 / 4.87,
+    # shins in the seat 2.5 / 2.0 -> 0.8 / 0 cm, 33 / 15 -> 0 collision frames (0.2 left -90 at
     # 2.5 cm); larger rooms unchanged, size -20 % stride 0.226 -> 0.219 m (user 0.29).
-    footprint_margin: float = 0.3
+    footprint_margin: float = 0.33
     # Beyond the paper (issue #16): the root's F_P target gets the same push where both feet get
     # it, so the pelvis stays above the pushed feet (feet only at yaw +90 the legs lean and the
     # planted foot floats 1 cm).

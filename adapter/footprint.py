@@ -13,13 +13,16 @@ every piece's remote footprint as the user's joint is from the same piece's loca
 s_u = sd(user xy, local footprint), s_t = sd(target xy, remote footprint). The target moves to
 the remote distance
 
-    s' = r + g(s_t - r),   r = min(footprint_margin, s_u - h),
+    s' = r + g(s_t - r),   r = min(footprint_margin, s_u - h)  (the corner rounded),
 
 g(x) = 0 for x <= -h, x for x >= h, 2h (tau^3 - tau^4 / 2) in between (tau = (x + h) / 2h): a
 C2 ramp (g' = smoothstep), so a target brushing the zone moves without a kink in its path
 (no acceleration spike: the root residual reads that), one deep inside ends exactly r out, and
 a target at least the user's own distance out is left alone (s_t >= r + h): an identical room
 is unchanged. h is ``FOOTPRINT_SOFT_M`` for the feet, ``FOOTPRINT_SOFT_ROOT_M`` for the root.
+The min is rounded over MARGIN_SOFT_M (r = s_u - h - g(s_u - h - margin)), so r too is C2 in
+the user's distance: a hard min kinks the path where a user walking up to a piece passes
+margin + h (measured at chair_1 yaw +90: a 0.5 m/s jump of the root's velocity there).
 
 The move is along the ray from the footprint's core (its deepest points: the centre of a
 square, the middle segment of a long rectangle) through the target, not to the nearest point:
@@ -28,7 +31,8 @@ nearest side flips across the medial axis, and no continuous outward push of a c
 interior exists), and round a corner it turns about the core instead of the corner, so a target
 passing a corner close by is not swung round it faster than it moves (measured at chair_1 yaw
 +90: jerk 61.4 vs 62.3 m/s^3 with the nearest point). The correction (target moved less the
-F_P target) changes by at most ``footprint_rate`` m/s (8 mm a frame at 120 fps): a target that
+F_P target) changes by less than ``footprint_rate`` m/s (8 mm a frame at 120 fps; a smooth
+saturation of the step, not a clip, whose start and end would kink the path): a target that
 crosses a core, or a piece moving under a foot, slides instead of jumping.
 
 Where it applies: weight w = smoothstep(s_u / FOOTPRINT_FADE_M), so a foot the user puts on or
@@ -55,6 +59,9 @@ __all__ = ["FOOTPRINT_FADE_M", "FOOTPRINT_SOFT_M", "FOOTPRINT_SOFT_ROOT_M", "Foo
 
 #: m: the push fades in over this much of the user's own footprint clearance (smoothstep)
 FOOTPRINT_FADE_M = 0.05
+#: m: half-width of the rounding of r = min(margin, s_u - h) (a kink there is a kink in time
+#: as the user walks up to a piece: measured at chair_1 yaw +90, a 0.5 m/s root velocity jump)
+MARGIN_SOFT_M = 0.1
 #: m: half-width h of the C2 ramp g of the feet's push (they keep their clearance less h)
 FOOTPRINT_SOFT_M = 0.02
 #: m: the root's h: wider, the pelvis carries the body's mass and moves every joint (demo:
@@ -179,12 +186,13 @@ def _push_one(tx, ty, rect, limit, h):
 
 
 @njit(cache=True)
-def footprint_push_into(user_xy, targets, joints, local, remote, margin, fade, h, h_root,
-                        max_step, started, corr):
+def footprint_push_into(user_xy, targets, joints, local, remote, margin, margin_soft, fade, h,
+                        h_root, max_step, started, corr):
     """Push the targets' xy (5, 3) rows ``joints`` (in place) off the remote footprints.
 
     user_xy (K, 2) the user's joints (the feet first when the root, row 0, is pushed too);
-    local / remote (n, 6) footprint rectangles; margin, fade, h (feet), h_root (m); max_step
+    local / remote (n, 6) footprint rectangles; margin, margin_soft (the rounding of
+    r = min(margin, s_u - h)), fade, h (feet), h_root (m); max_step
     (m) the most a correction changes from the last one (corr, K x 2, in/out) when
     ``started``. Objects are applied in order, each to the target the previous ones left.
     """
@@ -202,15 +210,21 @@ def footprint_push_into(user_xy, targets, joints, local, remote, margin, fade, h
                 for f in range(2):
                     w *= _fade(_rect_sd(user_xy[f, 0], user_xy[f, 1], local[k]), fade)
             hj = h_root if row == 0 else h
-            dx, dy = _push_one(tx, ty, remote[k], min(margin + hj, su), hj)
+            # r = min(margin, su - hj), the corner rounded (C2): r as smooth in time as su
+            r = su - hj - _soft(su - hj - margin, margin_soft)
+            dx, dy = _push_one(tx, ty, remote[k], min(r + hj, su), hj)
             tx += w * dx
             ty += w * dy
         cx, cy = tx - x0, ty - y0
         if started:
             ex, ey = cx - corr[j, 0], cy - corr[j, 1]
             e = math.sqrt(ex * ex + ey * ey)
-            if e > max_step:
-                f = max_step / e
+            if e > 0.0:
+                # a smooth saturation of the step, e / (1 + (e / max)^4)^(1/4) < max: the
+                # correction's speed stays a smooth function of the wanted one (a clip would
+                # kink it as it starts and stops acting)
+                x4 = (e / max_step) ** 4
+                f = 1.0 / math.sqrt(math.sqrt(1.0 + x4))
                 cx, cy = corr[j, 0] + f * ex, corr[j, 1] + f * ey
         corr[j, 0], corr[j, 1] = cx, cy
         targets[row, 0] = x0 + cx
@@ -249,6 +263,6 @@ class Footprints:
             return
         self._user[:] = key_pos[self.joints, :2]
         footprint_push_into(self._user, targets_P, self.joints, self.local, self.remote,
-                            self.margin, FOOTPRINT_FADE_M, FOOTPRINT_SOFT_M,
+                            self.margin, MARGIN_SOFT_M, FOOTPRINT_FADE_M, FOOTPRINT_SOFT_M,
                             FOOTPRINT_SOFT_ROOT_M, self.rate * dt, self.started, self.corr)
         self.started = True

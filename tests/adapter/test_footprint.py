@@ -18,6 +18,7 @@ from adapter.errors import ConfigError
 from adapter.footprint import (
     FOOTPRINT_SOFT_M,
     FOOTPRINT_SOFT_ROOT_M,
+    MARGIN_SOFT_M,
     Footprints,
     _soft,
     footprint_push_into,
@@ -29,7 +30,7 @@ from adapter.motion.skeleton import Motion, fk
 from tests.adapter.limbs import lateral_forward
 from tests.adapter.rooms import make_pair
 
-MARGIN = 0.3
+MARGIN = 0.33
 H = FOOTPRINT_SOFT_M
 BOX = np.array([[0.0, 0.0, 1.0, 0.0, 0.4, 0.2]])  # 0.8 x 0.4 m at the origin, long side along x
 
@@ -47,7 +48,7 @@ def push(user_feet, feet_targets, local=BOX, remote=BOX, corr=None, started=Fals
         targets[0, :2] = root[1]
     corr = np.zeros((len(rows), 2)) if corr is None else corr
     footprint_push_into(np.array(user, float), targets, np.array(rows), local, remote, MARGIN,
-                        0.05, H, FOOTPRINT_SOFT_ROOT_M, max_step, started, corr)
+                        MARGIN_SOFT_M, 0.05, H, FOOTPRINT_SOFT_ROOT_M, max_step, started, corr)
     return targets[rows, :2], corr
 
 
@@ -114,7 +115,7 @@ def test_the_root_is_pushed_only_where_both_feet_are() -> None:
     assert out[2] == pytest.approx([0.0, 0.2], abs=0.0)
 
 
-@pytest.mark.parametrize("offset, lipschitz", [(0.15, 2.5), (0.03, 8.0)])
+@pytest.mark.parametrize("offset, lipschitz", [(0.15, 3.0), (0.03, 8.0)])
 def test_the_target_is_continuous_as_the_piece_moves(offset, lipschitz) -> None:
     """A remote box sliding 1 mm a frame along its long axis under a planted foot, from 1.2 m
     before it to 1.2 m past it, the foot ``offset`` m beside its centre line: the target is
@@ -135,14 +136,15 @@ def test_the_target_is_continuous_as_the_piece_moves(offset, lipschitz) -> None:
     # beside it) the swing round the end is held to the rate limit (8 mm a frame)
     assert steps.max() <= lipschitz * 1e-3 + 1e-12
     assert steps[:100].max() == 0.0 and steps[-100:].max() == 0.0  # untouched far from it
-    assert min(clear) >= (MARGIN if offset > 0.1 else 0.25) - 1e-9  # never into the footprint
+    # never into the footprint (1 um: the smooth rate limit lags a 2 mm step by 0.2 %)
+    assert min(clear) >= (MARGIN if offset > 0.1 else 0.25) - 1e-6
 
 
 def test_rate_limit_bounds_a_jump_and_catches_up() -> None:
     user = [(0.0, 1.0), (0.0, 1.0)]
     corr = np.zeros((2, 2))
     out, corr = push(user, [(0.0, 0.0), (0.0, 0.0)], corr=corr, started=True, max_step=0.01)
-    assert np.linalg.norm(corr[0]) == pytest.approx(0.01)  # one frame: 1 cm of the 0.5 m
+    assert 0.0099 < np.linalg.norm(corr[0]) < 0.01  # one frame: 1 cm of the 0.5 m at most
     for _ in range(60):
         out, corr = push(user, [(0.0, 0.0), (0.0, 0.0)], corr=corr, started=True,
                          max_step=0.01)
@@ -215,3 +217,21 @@ def test_the_ramp_is_c1_above_the_hinge_and_exact_outside() -> None:
     slope = np.diff(g) / np.diff(x)
     assert np.abs(np.diff(slope)).max() < 2e-3  # no kink: the slope turns 0 -> 1 gradually
     assert _soft(0.0, h) == pytest.approx(3 * h / 16)
+
+
+def test_a_user_walking_up_to_a_piece_gives_a_path_without_kinks() -> None:
+    """The user's foot walks straight at the long side from 0.6 to 0.05 m, 1 mm a frame; F_P
+    halves the distance (the compressed room). The pushed target's distance is a smooth
+    function of the user's (r = min(margin, s_u - h) rounded, g C2): second differences of
+    order step^2 / width (a kink of slope k would give k * step = 1e-4 and more)."""
+    s_u = np.arange(0.6, 0.05, -0.001)
+    got = []
+    for s in s_u:
+        y_user, y_raw = 0.2 + s, 0.2 + 0.5 * s
+        out, _ = push([(0.0, y_user), (0.0, y_user)], [(0.0, y_raw), (0.0, y_raw)])
+        got.append(rect_sd(out[:1], BOX)[0, 0])
+    got = np.array(got)
+    assert np.all(got <= s_u + 1e-12) and np.all(got >= 0.5 * s_u - 1e-12)
+    near = (s_u > 0.1) & (s_u < MARGIN - MARGIN_SOFT_M)  # deep in the zone, fully faded in
+    assert got[near] == pytest.approx(s_u[near] - H, abs=1e-9)  # the user's clearance less h
+    assert np.abs(np.diff(got, 2)).max() < 2e-5
