@@ -9,6 +9,12 @@ No MuJoCo import here: the per-frame method runs on plain arrays. The public API
   :class:`SpaceMapping`
 - the method (Sec. 5-8): :class:`AdapterConfig`, :class:`Adapter`, :class:`AvatarFrame`
 """
+# numba's cache folder is set before the kernel modules are imported:
+# ruff: noqa: E402
+
+from adapter.numba_cache import configure as _configure_numba_cache
+
+_configure_numba_cache()  # before any kernel module: numba's cache keyed by the package source
 
 from adapter.adapter import Adapter, AvatarFrame
 from adapter.config import AdapterConfig

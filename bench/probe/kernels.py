@@ -22,6 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
+import adapter  # noqa: F401 - first: numba's cache folder keyed by the adapter's source
+
 __all__ = ["box_separations", "depth_candidates", "distance_candidates"]
 
 
