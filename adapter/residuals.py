@@ -59,20 +59,10 @@ def moved_joints(anc, var_joints):
     """Joints (ascending, so parents first) that a rotation of any of ``var_joints`` moves."""
     J = anc.shape[0]
     mark = np.zeros(J, dtype=np.bool_)
-    n = 0
     for j in range(J):
         for k in range(var_joints.shape[0]):
-            if anc[var_joints[k], j]:
-                mark[j] = True
-                n += 1
-                break
-    out = np.empty(n, dtype=np.int64)
-    n = 0
-    for j in range(J):
-        if mark[j]:
-            out[n] = j
-            n += 1
-    return out
+            mark[j] |= anc[var_joints[k], j]
+    return _marked(mark)
 
 
 @njit(cache=True)
@@ -83,13 +73,10 @@ def term_joints(anc, var_joints, use_trans, pts_joint, rch_base, clr_joint):
     no term joint are 0, whatever its frame holds)."""
     J = anc.shape[0]
     mark = np.zeros(J, dtype=np.bool_)
-    n = 0
     for j in range(J):
         moves = use_trans
         for k in range(var_joints.shape[0]):
             moves |= anc[var_joints[k], j]
-        if not moves:
-            continue
         read = False
         for t in pts_joint:
             read |= anc[j, t]
@@ -97,12 +84,19 @@ def term_joints(anc, var_joints, use_trans, pts_joint, rch_base, clr_joint):
             read |= anc[j, t]
         for t in clr_joint:
             read |= anc[j, t]
-        if read:
-            mark[j] = True
-            n += 1
+        mark[j] = moves and read
+    return _marked(mark)
+
+
+@njit(cache=True, inline="always")
+def _marked(mark):
+    """The indices (int64, ascending) where mark is True."""
+    n = 0
+    for j in range(mark.shape[0]):
+        n += 1 if mark[j] else 0
     out = np.empty(n, dtype=np.int64)
     n = 0
-    for j in range(J):
+    for j in range(mark.shape[0]):
         if mark[j]:
             out[n] = j
             n += 1

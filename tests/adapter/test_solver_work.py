@@ -9,22 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from adapter import solver as S
 from adapter.kinematics import KinematicModel, fk_into
 from adapter.motion.rotations import rotvec_to_mat
 from adapter.motion.skeleton import Skeleton
 from adapter.residuals import moved_joints, term_joints
-from adapter.solver import (
-    LimbTerms,
-    LMSettings,
-    PointTerms,
-    PoseBuffers,
-    ReachTerms,
-    Regularisation,
-    Unknowns,
-    limb_work,
-    solve_limbs,
-    solve_stage,
-)
 
 # root 0, spine 1; left arm 2-3-4 (+ finger 5), right arm 6-7-8; left leg 9-10-11, right 12-13-14
 PARENTS = np.array([-1, 0, 1, 2, 3, 4, 1, 6, 7, 0, 9, 10, 0, 12, 13])
@@ -71,15 +60,15 @@ def test_solve_limbs_equals_a_fresh_solve_per_limb() -> None:
     mid_sw = np.array([0.0, 1.0, 0.0, 2.0])  # limb 3: solved for its knee term only
     x_prev = 0.05 * rng.normal(size=(4, 6))
     x_prev[2] = 0.0
-    pose_sw, tmp, lm = 0.01, 0.5, LMSettings(20, 1e-12)
+    pose_sw, tmp, lm = 0.01, 0.5, S.LMSettings(20, 1e-12)
 
     x = x_prev.copy()
     Rl, pos, Rw = Rl0.copy(), pos0.copy(), Rw0.copy()
     info = np.zeros((4, 3))
-    solve_limbs(km.chain, root, LimbTerms(LIMBS, EFFECTORS, targets, sw, active, mid_target,
-                                          mid_sw),
-                pose_sw, tmp, x, x_prev, lm, limb_work(km.chain, LIMBS, EFFECTORS),
-                PoseBuffers(Rl, pos, Rw, np.zeros(3)), info)
+    limbs = S.LimbTerms(LIMBS, EFFECTORS, targets, sw, active, mid_target, mid_sw)
+    S.solve_limbs(km.chain, root, limbs, pose_sw, tmp, x, x_prev, lm,
+                  S.limb_work(km.chain, LIMBS, EFFECTORS), S.PoseBuffers(Rl, pos, Rw, np.zeros(3)),
+                  info)
 
     ref_x, ref_Rl = np.zeros((4, 6)), Rl0.copy()
     ref_pos, ref_Rw, ref_info = np.empty((J, 3)), np.empty((J, 3, 3)), np.zeros((4, 3))
@@ -88,14 +77,14 @@ def test_solve_limbs_equals_a_fresh_solve_per_limb() -> None:
             continue
         xk, inf = x_prev[k].copy(), np.zeros(3)
         start = ref_Rl.copy()
-        solve_stage(km.chain, Unknowns(root, start, LIMBS[k], False),
-                    PointTerms(np.array([EFFECTORS[k], EFFECTORS[k], LIMBS[k, 1]]),
-                               np.stack([targets[k, 0], targets[k, 1], mid_target[k]]),
-                               np.array([sw[k, 0], sw[k, 1], mid_sw[k]])),
-                    ReachTerms(np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0),
-                               np.zeros(0)),
-                    Regularisation(pose_sw, tmp, x_prev[k].copy()), lm, xk,
-                    PoseBuffers(ref_Rl, ref_pos, ref_Rw, inf))
+        pts = S.PointTerms(np.array([EFFECTORS[k], EFFECTORS[k], LIMBS[k, 1]]),
+                           np.stack([targets[k, 0], targets[k, 1], mid_target[k]]),
+                           np.array([sw[k, 0], sw[k, 1], mid_sw[k]]))
+        no_reach = S.ReachTerms(np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0),
+                                np.zeros(0))
+        S.solve_stage(km.chain, S.Unknowns(root, start, LIMBS[k], False), pts, no_reach,
+                      S.Regularisation(pose_sw, tmp, x_prev[k].copy()), lm, xk,
+                      S.PoseBuffers(ref_Rl, ref_pos, ref_Rw, inf))
         ref_x[k], ref_info[k] = xk, inf
 
     assert np.array_equal(x, ref_x) and np.array_equal(info, ref_info)
