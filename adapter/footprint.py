@@ -186,6 +186,30 @@ def _push_one(tx, ty, rect, limit, h):
 
 
 @njit(cache=True)
+def _undercuts(px, py, remote, need):
+    """True if (px, py) is nearer some remote footprint k than need[k] (less 1e-9 m)."""
+    for k in range(remote.shape[0]):
+        if _rect_sd(px, py, remote[k]) < need[k] - 1e-9:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _keep_clear(x0, y0, cx, cy, remote, need):
+    """The largest lam in [0, 1] (bisection, 1e-6) with x0 + lam c undercutting no piece."""
+    if not _undercuts(x0 + cx, y0 + cy, remote, need):
+        return 1.0
+    lo, hi = 0.0, 1.0
+    for _ in range(20):
+        mid = 0.5 * (lo + hi)
+        if _undercuts(x0 + mid * cx, y0 + mid * cy, remote, need):
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@njit(cache=True)
 def footprint_push_into(user_xy, targets, joints, local, remote, margin, margin_soft, fade, h,
                         h_root, max_step, started, corr):
     """Push the targets' xy (5, 3) rows ``joints`` (in place) off the remote footprints.
@@ -197,11 +221,13 @@ def footprint_push_into(user_xy, targets, joints, local, remote, margin, margin_
     ``started``. Objects are applied in order, each to the target the previous ones left.
     """
     n = local.shape[0]
+    need = np.empty(n)  # each piece's clearance the push must not undercut (-inf: none)
     for j in range(joints.shape[0]):
         row = joints[j]
         x0, y0 = targets[row, 0], targets[row, 1]
         tx, ty = x0, y0
         for k in range(n):
+            need[k] = -np.inf
             su = _rect_sd(user_xy[j, 0], user_xy[j, 1], local[k])
             if su <= 0.0:
                 continue
@@ -209,12 +235,20 @@ def footprint_push_into(user_xy, targets, joints, local, remote, margin, margin_
             if row == 0:  # the root: only where both feet are pushed too
                 for f in range(2):
                     w *= _fade(_rect_sd(user_xy[f, 0], user_xy[f, 1], local[k]), fade)
+            if w <= 0.0:
+                continue
             hj = h_root if row == 0 else h
             # r = min(margin, su - hj), the corner rounded (C2): r as smooth in time as su
             r = su - hj - _soft(su - hj - margin, margin_soft)
+            need[k] = min(r, _rect_sd(x0, y0, remote[k]))
             dx, dy = _push_one(tx, ty, remote[k], min(r + hj, su), hj)
             tx += w * dx
             ty += w * dy
+        # two pieces closer remotely than the user's clearances allow: the later push may have
+        # taken the target into an earlier piece's zone; keep the largest part of the
+        # correction that leaves every piece at least its F_P clearance (or its own r)
+        lam = _keep_clear(x0, y0, tx - x0, ty - y0, remote, need)
+        tx, ty = x0 + lam * (tx - x0), y0 + lam * (ty - y0)
         cx, cy = tx - x0, ty - y0
         if started:
             ex, ey = cx - corr[j, 0], cy - corr[j, 1]

@@ -235,3 +235,22 @@ def test_a_user_walking_up_to_a_piece_gives_a_path_without_kinks() -> None:
     near = (s_u > 0.1) & (s_u < MARGIN - MARGIN_SOFT_M)  # deep in the zone, fully faded in
     assert got[near] == pytest.approx(s_u[near] - H, abs=1e-9)  # the user's clearance less h
     assert np.abs(np.diff(got, 2)).max() < 2e-5
+
+
+def test_two_pieces_closer_than_the_user_clearances_do_not_push_into_each_other() -> None:
+    """Locally the user walks through a 1.2 m gap between two boxes (0.6 m from each); remotely
+    the gap is 0.2 m and F_P puts the foot 0.05 m from A and 0.15 m from B. Each piece alone
+    would push it to the margin, B's push into A; the push keeps the foot at least as far from
+    each piece as F_P put it (and stops where the two meet)."""
+    a = [-0.6, 0.0, 1.0, 0.0, 0.4, 0.2]  # A's right side at x = -0.2, B's left side at +1.0
+    local = np.array([a, [1.4, 0.0, 1.0, 0.0, 0.4, 0.2]])
+    remote = np.array([a, [0.4, 0.0, 1.0, 0.0, 0.4, 0.2]])  # B's left side at x = 0.0
+    user, raw = (0.4, 0.0), (-0.15, 0.0)
+    out, _ = push([user, user], [raw, raw], local=local, remote=remote)
+    s_raw = rect_sd(np.array([raw]), remote)[0]
+    s = rect_sd(out[:1], remote)[0]
+    assert s_raw == pytest.approx([0.05, 0.15])
+    assert np.all(s >= s_raw - 1e-6)  # no closer to either than F_P put it
+    assert s.sum() == pytest.approx(0.2, abs=1e-9)  # on the line between them
+    alone, _ = push([user, user], [raw, raw], local=local[1:], remote=remote[1:])
+    assert rect_sd(alone[:1], remote)[0, 0] < 0.0  # B alone pushes it into A
