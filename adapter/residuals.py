@@ -23,9 +23,10 @@ __all__ = ["Scratch", "copy_flat", "jacobian", "moved_joints", "pose_at", "pose_
 
 
 @njit(cache=True, inline="always")
-def _w_cross(w0, w1, w2, p, o):
-    """w x (p - o): velocity of point ``p`` for a unit rotation rate ``w`` about joint ``o``."""
-    d0, d1, d2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+def _w_cross(w0, w1, w2, p0, p1, p2, o0, o1, o2):
+    """w x (p - o): velocity of point p for a unit rotation rate w about joint o (scalars: no
+    array views in the Jacobian's inner loops)."""
+    d0, d1, d2 = p0 - o0, p1 - o1, p2 - o2
     return w1 * d2 - w2 * d1, w2 * d0 - w0 * d2, w0 * d1 - w1 * d0
 
 
@@ -150,10 +151,14 @@ def _set_rotations(x, unk, out, sc):
     for k in range(var_joints.shape[0]):
         j = var_joints[k]
         expmap_into(x[nt + 3 * k], x[nt + 3 * k + 1], x[nt + 3 * k + 2], E)
+        e00, e01, e02 = E[0, 0], E[0, 1], E[0, 2]  # in locals: the stores into Rl would make
+        e10, e11, e12 = E[1, 0], E[1, 1], E[1, 2]  # the compiler reload E and Rl0 (as in
+        e20, e21, e22 = E[2, 0], E[2, 1], E[2, 2]  # kinematics.fk_joint_into)
         for a in range(3):
-            for b in range(3):
-                Rl[j, a, b] = (Rl0[j, a, 0] * E[0, b] + Rl0[j, a, 1] * E[1, b]
-                               + Rl0[j, a, 2] * E[2, b])
+            m0, m1, m2 = Rl0[j, a, 0], Rl0[j, a, 1], Rl0[j, a, 2]
+            Rl[j, a, 0] = m0 * e00 + m1 * e10 + m2 * e20
+            Rl[j, a, 1] = m0 * e01 + m1 * e11 + m2 * e21
+            Rl[j, a, 2] = m0 * e02 + m1 * e12 + m2 * e22
 
 
 @njit(cache=True, inline="always")
@@ -273,31 +278,39 @@ def jacobian(x, chain, unk, pts, rch, clr, reg, out, Jm, sc):
     for k in range(var_joints.shape[0]):
         j = var_joints[k]
         right_jacobian_into(x[nt + 3 * k], x[nt + 3 * k + 1], x[nt + 3 * k + 2], Jr)
+        # the joint's frame in locals: the stores into Jm would make the compiler reload it
+        r00, r01, r02 = Rw[j, 0, 0], Rw[j, 0, 1], Rw[j, 0, 2]
+        r10, r11, r12 = Rw[j, 1, 0], Rw[j, 1, 1], Rw[j, 1, 2]
+        r20, r21, r22 = Rw[j, 2, 0], Rw[j, 2, 1], Rw[j, 2, 2]
+        o0, o1, o2 = pos[j, 0], pos[j, 1], pos[j, 2]
         for c in range(3):
             col = nt + 3 * k + c
-            w0 = Rw[j, 0, 0] * Jr[0, c] + Rw[j, 0, 1] * Jr[1, c] + Rw[j, 0, 2] * Jr[2, c]
-            w1 = Rw[j, 1, 0] * Jr[0, c] + Rw[j, 1, 1] * Jr[1, c] + Rw[j, 1, 2] * Jr[2, c]
-            w2 = Rw[j, 2, 0] * Jr[0, c] + Rw[j, 2, 1] * Jr[1, c] + Rw[j, 2, 2] * Jr[2, c]
+            j0, j1, j2 = Jr[0, c], Jr[1, c], Jr[2, c]
+            w0 = r00 * j0 + r01 * j1 + r02 * j2
+            w1 = r10 * j0 + r11 * j1 + r12 * j2
+            w2 = r20 * j0 + r21 * j1 + r22 * j2
             row = 0
             for i in range(n_pt):
                 e = pts.joint[i]
                 if anc[j, e]:
-                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[e], pos[j])
-                    Jm[row, col] = pts.sw[i] * c0
-                    Jm[row + 1, col] = pts.sw[i] * c1
-                    Jm[row + 2, col] = pts.sw[i] * c2
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[e, 0], pos[e, 1], pos[e, 2], o0, o1, o2)
+                    s = pts.sw[i]
+                    Jm[row, col] = s * c0
+                    Jm[row + 1, col] = s * c1
+                    Jm[row + 2, col] = s * c2
                 row += 3
             for i in range(n_rc):
                 b = rch.base[i]
                 if active[i] and anc[j, b]:
-                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[b], pos[j])
+                    c0, c1, c2 = _w_cross(w0, w1, w2, pos[b, 0], pos[b, 1], pos[b, 2], o0, o1, o2)
                     g = bhat[i, 0] * c0 + bhat[i, 1] * c1 + bhat[i, 2] * c2
                     Jm[row, col] = -rch.sw[i] * g
                 row += 1
             for i in range(n_cl):
                 jp = clr.joint[i]
                 if cl_act[i] and anc[j, jp]:
-                    c0, c1, c2 = _w_cross(w0, w1, w2, cl_p[i], pos[j])
+                    c0, c1, c2 = _w_cross(w0, w1, w2, cl_p[i, 0], cl_p[i, 1], cl_p[i, 2], o0, o1,
+                                          o2)
                     g = clr.normal[i, 0] * c0 + clr.normal[i, 1] * c1 + clr.normal[i, 2] * c2
                     Jm[row, col] = -clr.sw[i] * g
                 row += 1
