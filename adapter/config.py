@@ -158,6 +158,19 @@ class AdapterConfig:
     # surface): 1 resting on it, 0 from this gap on (cosine, Sec. 6's falloff). Tighter than
     # delta_end_effector: an elbow above a hand that reaches for a seat is not resting on it.
     delta_mid_limb: float = 0.1
+    # Weight of Eq. 18's walking part, (1 - omega_e) R^P(n) of each leg, relative to lambda_r:
+    # the root stage pulls the root toward a foot's F_P target beyond the straight leg.
+    # 1 = the paper. Beyond the paper (issue #16), 0.1: where F_P stretches the strides (a
+    # larger room, the floor map's swirl round a turned piece) the swing foot's target leaves
+    # the leg's reach at every heel strike and the hinge yanks the root forward on and off:
+    # root jerk 6.7x the user's in a held-out room (tools/heldout_rooms.py room 9, a table
+    # turned 66 deg in a room 30 % larger; 1 -> 0.1 -> 0: 81.3 -> 20.7 -> 14.4 m/s^3, user
+    # 12.0), and strides longer than the room (office +40 %, tps: step ratio 1.60 -> 1.44,
+    # score 2.03 -> 3.00, jerk 72.4 -> 55.5 vs the user's 47.2). Not 0: a little pull keeps
+    # the landing foot on its target in a larger room (a CMU walk at 1.15x: stance-foot skate
+    # beyond the stretched stride 0.63 / 0.97 / 1.03 cm/s at 1 / 0.1 / 0). Feet stepping
+    # onto an object (omega_e R^O) keep the paper's full weight.
+    reach_walking_feet: float = 0.1
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
     # (bench.probe.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.
@@ -223,7 +236,8 @@ class AdapterConfig:
                   "lambda_o_limb", "lambda_f", "lambda_p_limb", "temporal_weight", "refine_eps",
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
                   "lambda_clearance", "lambda_clearance_ref", "solver_tol",
-                  "limb_clearance_lead", "lambda_mid_limb", "footprint_margin")
+                  "limb_clearance_lead", "lambda_mid_limb", "footprint_margin",
+                  "reach_walking_feet")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

@@ -22,6 +22,8 @@ import hashlib
 import os
 from pathlib import Path
 
+from numba.core import config as numba_config
+
 __all__ = ["cache_dir", "configure", "source_key"]
 
 PACKAGE = Path(__file__).resolve().parent
@@ -58,8 +60,6 @@ def cache_dir() -> Path:
 
 def configure() -> Path:
     """Point numba's cache at :func:`cache_dir` (before any ``cache=True`` kernel is defined)."""
-    from numba.core import config
-
     d = cache_dir()
-    config.CACHE_DIR = str(d)
+    numba_config.CACHE_DIR = str(d)
     return d

@@ -177,7 +177,8 @@ def root_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
 
     E_g pulls the root to its F_P target with weight lambda_g (1 - omega_root), E_o to its F_O
     target with lambda_o omega_root; E_r keeps each hand and foot target in reach of its limb
-    (F_O targets weighted by omega, the feet's F_P targets by 1 - omega). Returns the solved
+    (F_O targets weighted by omega, the feet's F_P targets by 1 - omega, the latter only with
+    ``reach_walking_feet``: lambda_r_walk). Returns the solved
     root position (ws.root1), (energy before, after) and the LM iterations; ws.Rl/pos/Rw hold
     the pose. The terms are built and solved in one compiled call.
     """
@@ -185,6 +186,7 @@ def root_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
     lr = cfg.lambda_r if cfg.use_Er else 0.0
     _root_solve(km.chain_t, ws.Rl_init, root_init, omega, targets_P, targets_O, joints.root,
                 joints.reach_base, joints.reach_len, cfg.lambda_g, use_o * cfg.lambda_o_root, lr,
+                lr * cfg.reach_walking_feet,
                 tmp, cfg.max_iter_root, cfg.solver_tol, ws.x_root, ws.out_t, ws.root1)
     info = ws.info
     return ws.root1, (float(info[1]), float(info[2])), int(info[0])
@@ -192,8 +194,9 @@ def root_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
 
 @njit(cache=True)
 def _root_solve(chain, Rl_init, root_init, omega, tP, tO, root, reach_base, reach_len, lam_g,
-                lam_o, lam_r, tmp, max_iter, tol, x_root, out, root1):
-    """The terms of ``root_stage`` and their LM solve (x_root in/out); root1 = root_init + u."""
+                lam_o, lam_r, lam_r_walk, tmp, max_iter, tol, x_root, out, root1):
+    """The terms of ``root_stage`` and their LM solve (x_root in/out); root1 = root_init + u.
+    ``lam_r_walk``: the weight of the feet's F_P reach (lam_r, or 0 without reach_walking_feet)."""
     w_root = omega[0]
     pt_joint = np.empty(2, dtype=np.int64)
     pt_joint[0], pt_joint[1] = root, root
@@ -208,7 +211,7 @@ def _root_solve(chain, Rl_init, root_init, omega, tP, tO, root, reach_base, reac
         rc_sw[k] = math.sqrt(lam_r * omega[k + 1])
     for k in range(2):
         rc_target[4 + k] = tP[3 + k]
-        rc_sw[4 + k] = math.sqrt(lam_r * (1.0 - omega[3 + k]))
+        rc_sw[4 + k] = math.sqrt(lam_r_walk * (1.0 - omega[3 + k]))
     x_prev = x_root.copy()
     solve_lm(chain, (root_init, Rl_init, np.zeros(0, dtype=np.int64), True),
              (pt_joint, pt_target, pt_sw), (reach_base, rc_target, reach_len, rc_sw), no_clearance(),
