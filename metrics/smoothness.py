@@ -11,6 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 REF_FPS = 30.0
+#: frames per block of the per-joint differences: a long clip's (F, J, 3) difference temporaries
+#: are never all held (each element's arithmetic is the same, so are the values)
+BLOCK_FRAMES = 4096
 
 
 def _step(fps: float, ref_fps: float | None) -> int:
@@ -21,16 +24,33 @@ def acceleration(pos: np.ndarray, fps: float, step: int = 1) -> np.ndarray:
     """|a| per frame and joint (F-2w, J): |p_{t+2w} - 2 p_{t+w} + p_t| / h^2, h = w/fps, m/s^2."""
     p = np.asarray(pos, dtype=float)
     w = step
-    d2 = p[2 * w:] - 2 * p[w:-w] + p[:-2 * w]
-    return np.linalg.norm(d2, axis=-1) * (fps / w) ** 2
+    n = len(p) - 2 * w
+    if n <= 0:
+        d2 = p[2 * w:] - 2 * p[w:-w] + p[:-2 * w]
+        return np.linalg.norm(d2, axis=-1) * (fps / w) ** 2
+    out = np.empty((n,) + p.shape[1:-1])
+    for s in range(0, n, BLOCK_FRAMES):
+        e = min(s + BLOCK_FRAMES, n)
+        d2 = p[s + 2 * w:e + 2 * w] - 2 * p[s + w:e + w] + p[s:e]
+        out[s:e] = np.linalg.norm(d2, axis=-1) * (fps / w) ** 2
+    return out
 
 
 def jerk(pos: np.ndarray, fps: float, step: int = 1) -> np.ndarray:
     """|j| per frame and joint (F-3w, J): |third difference of p with step w| / h^3, m/s^3."""
     p = np.asarray(pos, dtype=float)
     w = step
-    d3 = p[3 * w:] - 3 * p[2 * w:-w] + 3 * p[w:-2 * w] - p[:-3 * w]
-    return np.linalg.norm(d3, axis=-1) * (fps / w) ** 3
+    n = len(p) - 3 * w
+    if n <= 0:
+        d3 = p[3 * w:] - 3 * p[2 * w:-w] + 3 * p[w:-2 * w] - p[:-3 * w]
+        return np.linalg.norm(d3, axis=-1) * (fps / w) ** 3
+    out = np.empty((n,) + p.shape[1:-1])
+    for s in range(0, n, BLOCK_FRAMES):
+        e = min(s + BLOCK_FRAMES, n)
+        d3 = (p[s + 3 * w:e + 3 * w] - 3 * p[s + 2 * w:e + 2 * w] + 3 * p[s + w:e + w]
+              - p[s:e])
+        out[s:e] = np.linalg.norm(d3, axis=-1) * (fps / w) ** 3
+    return out
 
 
 def smoothness(pos: np.ndarray, fps: float, ref_fps: float | None = REF_FPS
@@ -76,7 +96,10 @@ def joint_step_excess(avatar_pos: np.ndarray, user_pos: np.ndarray, fps: float,
         raise ValueError(f"joint_step_excess: shapes differ {a.shape} vs {u.shape}")
     if len(a) < 2 or a.shape[1] == 0:
         return {"max_m": None, "frame": None, "joint": None}
-    ex = (np.linalg.norm(np.diff(a, axis=0), axis=-1)
-          - np.linalg.norm(np.diff(u, axis=0), axis=-1)) * (float(fps) / ref_fps)
+    ex = np.empty((len(a) - 1,) + a.shape[1:-1])
+    for s in range(0, len(ex), BLOCK_FRAMES):
+        e = min(s + BLOCK_FRAMES, len(ex))
+        ex[s:e] = (np.linalg.norm(a[s + 1:e + 1] - a[s:e], axis=-1)
+                   - np.linalg.norm(u[s + 1:e + 1] - u[s:e], axis=-1)) * (float(fps) / ref_fps)
     t, j = np.unravel_index(int(np.argmax(ex)), ex.shape)
     return {"max_m": float(ex[t, j]), "frame": float(t), "joint": float(j)}

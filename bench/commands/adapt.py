@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import ctypes
 import sys
 import warnings
 
@@ -42,7 +43,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     flags.add_force(p, "avatar.bvh, metrics.json, frames.csv and paths.png")
 
 
+MMAP_THRESHOLD_BYTES = 16 << 20  # blocks this big or bigger are mapped and unmapped on free
+
+
+def _libc() -> ctypes.CDLL | None:
+    """glibc, for its allocator's knobs; None elsewhere (the knobs are then skipped)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        return libc if hasattr(libc, "malloc_trim") and hasattr(libc, "mallopt") else None
+    except OSError:
+        return None
+
+
+def bound_heap() -> None:
+    """Keep the process's resident memory close to what it holds (issue 17: ``adapt`` on a
+    41k-frame clip): arrays of 16 MB or more are mapped and given back when freed (glibc would
+    otherwise raise that threshold to 32 MB after the first big free and keep such blocks in
+    its heap), and the free heap is returned now. A long clip's passes each free tens of MB
+    of temporaries; without this they stay resident and the peaks add up (on the 40,749-frame
+    clip: peak 708 MB with the trims alone, 674 MB with the threshold too; a 1-4 MB threshold
+    gives the same peak for 3-5 s more system time in page faults)."""
+    libc = _libc()
+    if libc is not None:
+        libc.mallopt(-3, MMAP_THRESHOLD_BYTES)  # M_MMAP_THRESHOLD (fixes it: no dynamic growth)
+        libc.malloc_trim(0)
+
+
 def run(args: argparse.Namespace) -> int:
+    bound_heap()
     config = AdapterConfig.from_toml(args.config) if args.config else AdapterConfig()
     method = parse_method(args.method or config.method).name  # the config's unless given
     od = OutputDir.claim(args.out, "adapt", args.force)  # refuse before the work, not after
@@ -58,8 +86,10 @@ def run(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"warning: {w.message}")
     roles = roles_for(clip.motion.skeleton)
+    bound_heap()  # the file's reading and checks are done
     result = adapt_clip(pair, clip, method=method, config=config, roles=roles,
                         physics=not args.no_physics)
+    bound_heap()  # the probes and the metrics' temporaries are freed
     out = write_outputs(result, clip, pair, roles, od)
     m = result.metrics
     print(f"{clip.name} in {pair.name} ({method}): {m['frames']} frames, "

@@ -56,12 +56,11 @@ if TYPE_CHECKING:
 @dataclass(frozen=True, eq=False)
 class EvalResult:
     """``summary`` {"avatar": {...}, "user": {...}} of floats; ``per_frame`` 1-D arrays (F,)
-    for frames.csv; ``user_probe`` / ``avatar_probe`` the raw probe arrays."""
+    for frames.csv. The probes' (F, J, 3) arrays are not kept: a long clip's are ~40 MB each
+    (issue 17), and what is reported of them is in these two."""
 
     summary: dict[str, dict[str, float]]
     per_frame: dict[str, np.ndarray]
-    user_probe: ProbeResult
-    avatar_probe: ProbeResult
 
 
 def label_matrix(labels: Any, n_frames: int) -> np.ndarray:
@@ -269,4 +268,4 @@ def evaluate(user: Motion, avatar: Motion, pair: Any, roles: Roles, labels: Any 
         per_frame[f"avatar_contact_{name}"] = _names_of(avatar_geo[:, k], rnames)
         near = ar.key_dist[:, k].min(axis=1) if len(rnames) else np.full(F, ar.distmax)
         per_frame[f"avatar_dist_{name}_m"] = near
-    return EvalResult({"avatar": s_av, "user": s_user}, per_frame, ur, ar)
+    return EvalResult({"avatar": s_av, "user": s_user}, per_frame)

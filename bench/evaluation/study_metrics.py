@@ -240,6 +240,9 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
                   roles: Any, floor_map: Any) -> dict[str, dict[str, float | None]]:
     """``{"avatar": {...}, "user": {...}}`` blocks of the study metrics (module docstring).
 
+    ``diagnostics``: the method's per-frame records (``targets_P``, ``closest_object``), a
+    sequence of frames or bench.methods.runner.FrameRecords (read as arrays).
+
     avatar: ``heading_error_mean_deg``, ``heading_error_max_deg``, ``root_onset_distance_m``
     (mean over approaches, None if none), ``root_onset_count`` (both None for a method that gives
     no ``targets_P``: its departure from F_P is undefined), ``foot_overlap_frac`` and
@@ -247,13 +250,19 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
     """
     us = user_study(user, pair.local, roles)
     he = heading_errors_deg(user, avatar, floor_map, roles.root, roles.hip, us.d_user)
-    tP = np.stack([np.asarray(d.targets_P[0], float) for d in diagnostics])
+    rows = getattr(diagnostics, "targets_P", None)  # bench.methods.runner.FrameRecords
+    if isinstance(rows, np.ndarray):
+        tP = rows[:, 0]
+        closest_of = diagnostics.closest_object
+    else:
+        tP = np.stack([np.asarray(d.targets_P[0], float) for d in diagnostics])
+        closest_of = [d.closest_object for d in diagnostics]
     dep = np.linalg.norm(np.asarray(avatar.root_pos, float)[:, :2] - tP[:, :2], axis=1)
     names = tuple(pair.local.object_names)
     has_targets = bool(np.isfinite(tP[:, :2]).any())  # a method without F_P targets: n/a
     if names and has_targets:
         index = {n: i for i, n in enumerate(names)}
-        closest = np.array([index.get(d.closest_object, -1) for d in diagnostics])
+        closest = np.array([index.get(c, -1) for c in closest_of])
         onsets = onset_distances(us.root_sd, dep, closest)
     else:
         onsets = []

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,29 +55,82 @@ class MethodFrame:
     cpu_ms_total: float = 0.0  # process CPU time of the step (ms), descheduled time excluded
 
 
+class FrameRecords(Sequence[MethodFrame]):
+    """The per-frame records of a run, held as arrays (F rows): item ``i`` is a
+    :class:`MethodFrame` of views into them, made on access (its ``diagnostics`` dict is the
+    step's own when it gave one, else a new empty dict). A long stream keeps ~0.3 KB a frame
+    here, not a few Python objects and small arrays per frame (issue 17: ``adapt`` on a
+    41k-frame clip)."""
+
+    def __init__(self, n_frames: int, n_joints: int) -> None:
+        F = n_frames
+        self.root_pos = np.empty((F, 3))
+        self.rotations = np.empty((F, n_joints, 4))
+        self.importance = np.full((F, 5), np.nan)
+        self.targets_P = np.full((F, 5, 3), np.nan)
+        self.targets_O = np.full((F, 5, 3), np.nan)
+        self.time_ms = np.zeros(F)
+        self.cpu_ms = np.zeros(F)
+        self.closest_object: list[str | None] = [None] * F
+        self.flags: list[tuple[str, ...]] = [()] * F
+        self.diagnostics: dict[int, dict[str, Any]] = {}  # frames whose step gave a dict
+
+    def __len__(self) -> int:
+        return len(self.time_ms)
+
+    def __getitem__(self, i):  # noqa: ANN001, ANN204 - int -> MethodFrame, slice -> list
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        i = range(len(self))[i]
+        return MethodFrame(self.root_pos[i], self.rotations[i], self.closest_object[i],
+                           self.importance[i], self.targets_P[i], self.targets_O[i],
+                           self.flags[i], float(self.time_ms[i]),
+                           self.diagnostics.get(i, {}), float(self.cpu_ms[i]))
+
+    def __iter__(self) -> Iterator[MethodFrame]:
+        return (self[i] for i in range(len(self)))
+
+    def hold(self, i: int, last: int, fault: str, ms: float) -> None:
+        """Frame ``i`` held at frame ``last`` (its pose, closest object and importance), the
+        rest pose at the origin when ``last`` < 0 (no good frame yet), flagged."""
+        self.time_ms[i] = ms
+        if last < 0:
+            self.root_pos[i] = 0.0
+            self.rotations[i] = 0.0
+            self.rotations[i, :, 0] = 1.0
+            self.flags[i] = (fault, "held", "no_good_frame")
+            return
+        self.root_pos[i], self.rotations[i] = self.root_pos[last], self.rotations[last]
+        self.closest_object[i], self.importance[i] = self.closest_object[last], \
+            self.importance[last]
+        self.flags[i] = (fault, "held")
+
+
 @dataclass
 class MethodRun:
     """A whole stream through one method: the avatar, per-frame records and the fault lines."""
 
     method: str
     avatar: Motion
-    frames: list[MethodFrame]
+    frames: FrameRecords
     faults: list[str]
     fault_frames: int
     mapping: Any = None  # the method's ``.mapping`` (SpaceMapping-like) if it has one
 
     @property
     def time_ms(self) -> np.ndarray:
-        return np.array([f.time_ms_total for f in self.frames])
+        """(F,) wall time of each step (ms)."""
+        return self.frames.time_ms
 
     @property
     def cpu_ms(self) -> np.ndarray:
         """(F,) process CPU time of each step (ms): the method's own cost per frame."""
-        return np.array([f.cpu_ms_total for f in self.frames])
+        return self.frames.cpu_ms
 
     @property
     def targets_O(self) -> np.ndarray:
-        return np.stack([f.targets_O for f in self.frames])
+        """(F, 5, 3) F_O targets of the key joints (NaN where the method gave none)."""
+        return self.frames.targets_O
 
 
 class _Faults:
@@ -127,41 +180,33 @@ def run_method(method: str, pair: Any, motion: Motion, roles: Any, config: Any =
         unavailable = f"building it raised {type(e).__name__}: {_one_line(e)}"
         obj = None
     F = len(motion)
-    root = np.empty((F, 3))
-    rots = np.empty((F, J, 4))
-    frames: list[MethodFrame] = []
-    last: MethodFrame | None = None
+    rec = FrameRecords(F, J)
+    last = -1  # the last good frame
     for i in range(F):
         if obj is None:
-            rec = _held(last, J, "method_unavailable", 0.0)
+            rec.hold(i, last, "method_unavailable", 0.0)
             faults.add("method_unavailable", i, unavailable)
+            continue
+        frame = motion.frame(i)
+        c0, t0 = time.process_time(), time.perf_counter()
+        try:
+            out = obj.step(frame)
+            fault = None
+        except Exception as e:  # noqa: BLE001 - held, flagged, the stream goes on
+            out, fault = None, ("method_error", f"step raised {type(e).__name__}: "
+                                               f"{_one_line(e)}")
+        ms = 1e3 * (time.perf_counter() - t0)
+        rec.cpu_ms[i] = 1e3 * (time.process_time() - c0)
+        if fault is None:
+            fault = _store(out, J, ms, rec, i)
+        if fault is not None:
+            faults.add(fault[0], i, fault[1])
+            rec.hold(i, last, fault[0], ms)
         else:
-            frame = motion.frame(i)
-            c0, t0 = time.process_time(), time.perf_counter()
-            try:
-                out = obj.step(frame)
-                fault = None
-            except Exception as e:  # noqa: BLE001 - held, flagged, the stream goes on
-                out, fault = None, ("method_error", f"step raised {type(e).__name__}: "
-                                                   f"{_one_line(e)}")
-            ms = 1e3 * (time.perf_counter() - t0)
-            cpu = 1e3 * (time.process_time() - c0)
-            rec = None
-            if fault is None:
-                rec, fault = _record(out, J, ms)
-            if fault is not None:
-                faults.add(fault[0], i, fault[1])
-                rec = _held(last, J, fault[0], ms)
-            else:
-                last = rec
-            rec.cpu_ms_total = cpu
-        root[i] = rec.root_pos
-        rots[i] = rec.rotations
-        rec.root_pos, rec.rotations = root[i], rots[i]  # views: no second copy of the pose
-        frames.append(rec)
-    avatar = Motion(motion.skeleton, motion.fps, root, rots,
+            last = i
+    avatar = Motion(motion.skeleton, motion.fps, rec.root_pos, rec.rotations,
                     source=f"avatar<{motion.source}> ({ref.name})")
-    return MethodRun(ref.name, avatar, frames, faults.lines(), faults.total,
+    return MethodRun(ref.name, avatar, rec, faults.lines(), faults.total,
                      getattr(obj, "mapping", None))
 
 
@@ -171,80 +216,60 @@ def fault_exit_code(faults: list[str]) -> int:
     return 2 if any("'method_unavailable'" in line for line in faults) else 0
 
 
-def _record(out: Any, J: int, ms: float) -> tuple[MethodFrame | None, tuple[str, str] | None]:
-    """The bench's record of a step result, or (None, (flag, message)) if it breaks the protocol.
-
-    The pose arrays are not copied (the stream copies them into its (F, 3) / (F, J, 4) arrays
-    at once); float arrays of the right shapes pass through the fast screens below."""
+def _store(out: Any, J: int, ms: float, rec: FrameRecords, i: int) -> tuple[str, str] | None:
+    """Write a step result into row ``i`` of ``rec``; (flag, message) instead, writing
+    nothing, if it breaks the protocol. Diagnostics of another shape than expected stay NaN."""
     try:
         root = np.asarray(out.root_pos, dtype=float)
         q = np.asarray(out.rotations, dtype=float)
     except AttributeError:
-        return None, ("bad_output", f"step returned {type(out).__name__} without .root_pos and "
-                                    ".rotations")
+        return ("bad_output", f"step returned {type(out).__name__} without .root_pos and "
+                              ".rotations")
     except (TypeError, ValueError) as e:
-        return None, ("bad_output", f"root_pos/rotations are not numeric arrays ({_one_line(e)})")
+        return ("bad_output", f"root_pos/rotations are not numeric arrays ({_one_line(e)})")
     if root.shape != (3,) or q.shape != (J, 4):
-        return None, ("bad_output", f"root_pos shape {root.shape}, rotations shape {q.shape}; "
-                                    f"expected (3,) and ({J}, 4)")
+        return ("bad_output", f"root_pos shape {root.shape}, rotations shape {q.shape}; "
+                              f"expected (3,) and ({J}, 4)")
     # fast screen first (squared norms strictly near 1 are finite; a NaN/inf in root_pos makes
     # its sum non-finite), the exact checks only when it fails: the same verdicts
     n2 = np.einsum("ij,ij->i", q, q)
     if not (_N2_LO < n2.min() and n2.max() < _N2_HI and math.isfinite(float(root.sum()))):
         if not (np.isfinite(root).all() and np.isfinite(q).all()):
             bad = "root_pos" if not np.isfinite(root).all() else "rotations"
-            return None, ("nonfinite_output", f"non-finite values in {bad}")
+            return ("nonfinite_output", f"non-finite values in {bad}")
         norm = np.linalg.norm(q, axis=1)
         worst = int(np.argmax(np.abs(norm - 1.0)))
         if abs(norm[worst] - 1.0) > UNIT_QUAT_TOL:
-            return None, ("bad_output", f"rotations[{worst}] is not a unit quaternion (norm "
-                                        f"{norm[worst]:.3g})")
+            return ("bad_output", f"rotations[{worst}] is not a unit quaternion (norm "
+                                  f"{norm[worst]:.3g})")
+    rec.root_pos[i], rec.rotations[i], rec.time_ms[i] = root, q, ms
     d = getattr(out, "diagnostics", None)
     if isinstance(d, Mapping) and d:
-        diag = dict(d)
+        diag = rec.diagnostics[i] = dict(d)
 
         def get(key: str) -> Any:
             return diag[key] if key in diag else getattr(out, key, None)
     else:
-        diag = {}
-
         def get(key: str) -> Any:
             return getattr(out, key, None)
 
     closest = get("closest_object")
+    rec.closest_object[i] = str(closest) if closest else None
     flags = get("flags") or ()
-    if isinstance(flags, str):
-        flags = (flags,)
-    elif flags:
-        flags = tuple(str(f) for f in flags)
-    rec = MethodFrame(root, q, str(closest) if closest else None,
-                      _array(get("importance"), (5,)), _array(get("targets_P"), (5, 3)),
-                      _array(get("targets_O"), (5, 3)), flags, ms, diag)
-    return rec, None
-
-
-def _array(v: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """``v`` as a float array of ``shape``, NaN if absent or of another shape."""
-    if type(v) is np.ndarray and v.dtype == np.float64:  # noqa: E721 - the common case, exact
-        return v if v.shape == shape else np.full(shape, np.nan)
-    if v is None:
-        return np.full(shape, np.nan)
-    try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        return np.full(shape, np.nan)
-    return a if a.shape == shape else np.full(shape, np.nan)
-
-
-def _held(last: MethodFrame | None, J: int, fault: str, ms: float) -> MethodFrame:
-    """The last good pose (the rest pose at the origin before any), flagged."""
-    if last is None:
-        q = np.zeros((J, 4))
-        q[:, 0] = 1.0
-        return MethodFrame(np.zeros(3), q, flags=(fault, "held", "no_good_frame"),
-                           time_ms_total=ms)
-    return MethodFrame(last.root_pos.copy(), last.rotations.copy(), last.closest_object,
-                       last.importance.copy(), flags=(fault, "held"), time_ms_total=ms)
+    rec.flags[i] = (flags,) if isinstance(flags, str) else \
+        tuple(str(f) for f in flags) if flags else ()
+    for name, row, shape in (("importance", rec.importance, (5,)),
+                             ("targets_P", rec.targets_P, (5, 3)),
+                             ("targets_O", rec.targets_O, (5, 3))):
+        v = get(name)
+        if v is not None and (type(v) is not np.ndarray  # noqa: E721 - the exact type
+                              or v.dtype != np.float64):
+            try:
+                v = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                v = None
+        row[i] = v if v is not None and v.shape == shape else np.nan
+    return None
 
 
 def _one_line(e: BaseException) -> str:
@@ -252,4 +277,5 @@ def _one_line(e: BaseException) -> str:
     return msg if msg else type(e).__name__
 
 
-__all__ = ["FAULT_FLAGS", "MethodFrame", "MethodRun", "fault_exit_code", "run_method"]
+__all__ = ["FAULT_FLAGS", "FrameRecords", "MethodFrame", "MethodRun", "fault_exit_code",
+           "run_method"]

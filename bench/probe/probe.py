@@ -179,8 +179,8 @@ class Probe:
 
     def measure(self, root_pos: np.ndarray, rotations: np.ndarray) -> ProbeFrame:
         """Measure one pose: root position (3,) m and local wxyz rotations (J, 4)."""
-        q = self.avatar.qpos_of(root_pos, rotations)[None]
-        return self._run(q).frame(0)
+        root = np.asarray(root_pos, dtype=float)[None]
+        return self._run(root, np.asarray(rotations, dtype=float)[None]).frame(0)
 
     def measure_motion(self, motion: Motion, per_geom: bool = True) -> ProbeResult:
         """Measure every frame of ``motion`` (its skeleton must be the probe's).
@@ -193,7 +193,7 @@ class Probe:
         if motion.skeleton.n_joints != self.skeleton.n_joints:
             raise BenchError(f"motion {motion.source}: {motion.skeleton.n_joints} joints, probe "
                              f"avatar has {self.skeleton.n_joints}")
-        return self._run(self.avatar.qpos_of(motion.root_pos, motion.rotations), per_geom)
+        return self._run(motion.root_pos, motion.rotations, per_geom)
 
     @contextlib.contextmanager
     def _key_contacts_only(self) -> Iterator[None]:
@@ -212,19 +212,21 @@ class Probe:
         finally:
             m.geom_contype[off], m.geom_conaffinity[off] = saved
 
-    def _run(self, Q: np.ndarray, per_geom: bool = True) -> ProbeResult:
-        if per_geom:
-            return self._run_chunks(Q, True)
-        with self._key_contacts_only():
-            return self._run_chunks(Q, False)
-
-    def _run_chunks(self, Q: np.ndarray, per_geom: bool) -> ProbeResult:
-        bad = ~np.isfinite(Q).all(axis=1)
+    def _run(self, root: np.ndarray, rot: np.ndarray, per_geom: bool = True) -> ProbeResult:
+        """Measure poses root (F, 3) / rot (F, J, 4), ``ProbeConfig.chunk`` frames at a time
+        (their qpos too: a long clip's (F, 3 + 4J) qpos is never held whole)."""
+        bad = ~(np.isfinite(root).all(axis=1) & np.isfinite(rot).all(axis=(1, 2)))
         if bad.any():  # MuJoCo's collision code segfaults on NaN geom poses: refuse them
             first = np.flatnonzero(bad)
             raise BenchError(f"probe: {len(first)} pose(s) with NaN/inf values, first at frame "
                              f"{int(first[0])} (hold or drop bad frames before probing)")
-        F, J, G, n_obj = Q.shape[0], self.skeleton.n_joints, self._G, self.n_objects
+        if per_geom:
+            return self._run_chunks(root, rot, True)
+        with self._key_contacts_only():
+            return self._run_chunks(root, rot, False)
+
+    def _run_chunks(self, root: np.ndarray, rot: np.ndarray, per_geom: bool) -> ProbeResult:
+        F, J, G, n_obj = root.shape[0], self.skeleton.n_joints, self._G, self.n_objects
         cfg = self.config
         C = min(cfg.chunk, F)
         lowest = np.empty(F)
@@ -247,7 +249,8 @@ class Probe:
         cd = np.empty(cap)
         for s in range(0, F, C):
             e = min(s + C, F)
-            n_c = self._play(Q[s:e], gx, gm, joint_pos[s:e], cf, cg, cd)
+            Q = self.avatar.qpos_of(root[s:e], rot[s:e])
+            n_c = self._play(Q, gx, gm, joint_pos[s:e], cf, cg, cd)
             n = e - s
             if per_geom:
                 dep, cdep = depth[s:e], contact_depth[s:e]

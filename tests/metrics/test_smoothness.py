@@ -34,3 +34,26 @@ def test_joint_step_excess_undefined_and_bad_shapes() -> None:
     assert joint_step_excess(one, one, 120.0) == {"max_m": None, "frame": None, "joint": None}
     with pytest.raises(ValueError, match="shapes differ"):
         joint_step_excess(np.zeros((5, 3, 3)), np.zeros((5, 2, 3)), 120.0)
+
+
+def test_blocks_do_not_change_the_values(monkeypatch) -> None:
+    """acceleration, jerk and joint_step_excess go BLOCK_FRAMES frames at a time (bounded
+    temporaries on long clips): with blocks of 7 frames the arrays and the summaries equal those
+    of one block, bit for bit."""
+    import importlib
+
+    S = importlib.import_module("metrics.smoothness")
+    rng = np.random.default_rng(3)
+    p = np.cumsum(rng.normal(size=(103, 5, 3)), axis=0) * 0.01
+    q = np.cumsum(rng.normal(size=(103, 5, 3)), axis=0) * 0.01
+    whole = [S.acceleration(p, 120.0, 4), S.jerk(p, 120.0, 4), S.acceleration(p, 30.0),
+             S.smoothness(p, 120.0), S.joint_step_excess(p, q, 120.0)]
+    monkeypatch.setattr(S, "BLOCK_FRAMES", 7)
+    blocks = [S.acceleration(p, 120.0, 4), S.jerk(p, 120.0, 4), S.acceleration(p, 30.0),
+              S.smoothness(p, 120.0), S.joint_step_excess(p, q, 120.0)]
+    for a, b in zip(whole[:3], blocks[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert whole[3:] == blocks[3:]
+    # and the second difference itself, written out: |p[t+8] - 2 p[t+4] + p[t]| (120/4)^2
+    want = np.linalg.norm(p[8:] - 2 * p[4:-4] + p[:-8], axis=-1) * 30.0 ** 2
+    np.testing.assert_allclose(blocks[0], want, rtol=1e-12)

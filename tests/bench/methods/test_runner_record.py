@@ -1,5 +1,6 @@
-"""The runner's per-frame record (bench.methods.runner._record): the fast screens give the exact
-checks' verdicts, and a method that reuses its output arrays still gets every frame stored."""
+"""The runner's per-frame records (bench.methods.runner: _store into FrameRecords): the fast
+screens give the exact checks' verdicts, the records read back as the step gave them, and a
+method that reuses its output arrays still gets every frame stored."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from bench.methods import runner
-from bench.methods.runner import _record
+from bench.methods.runner import FrameRecords, _store
 
 J = 4
 
@@ -50,24 +51,40 @@ UNIT = "rotations[2] is not a unit quaternion"
 ])
 @pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_verdicts(out, verdict, message):
-    rec, fault = _record(out, J, 1.0)
+    rec = FrameRecords(2, J)
+    rec.hold(0, -1, "method_error", 0.0)
+    rec.hold(1, -1, "method_error", 0.0)
+    fault = _store(out, J, 1.0, rec, 1)
     if verdict is None:
-        assert fault is None and rec is not None
-        np.testing.assert_array_equal(rec.root_pos, np.asarray(out.root_pos, float))
+        assert fault is None and rec[1].flags == ()
+        np.testing.assert_array_equal(rec[1].root_pos, np.asarray(out.root_pos, float))
+        np.testing.assert_array_equal(rec[1].rotations, np.asarray(out.rotations, float))
     else:
-        assert rec is None and fault[0] == verdict and fault[1].startswith(message), fault
+        assert fault[0] == verdict and fault[1].startswith(message), fault
+        np.testing.assert_array_equal(rec.root_pos[1], rec.root_pos[0])  # nothing written
+        np.testing.assert_array_equal(rec.rotations[1], rec.rotations[0])
 
 
 def test_diagnostics_from_the_dict_then_the_attributes():
     out = _out(closest_object="chair_1", flags="held", importance=np.arange(5.0),
                targets_P=np.ones((4, 3)))
     out.diagnostics = {"closest_object": "table", "targets_O": np.zeros((5, 3)).tolist()}
-    rec, fault = _record(out, J, 2.5)
-    assert fault is None and rec.closest_object == "table" and rec.flags == ("held",)
+    recs = FrameRecords(3, J)
+    assert _store(out, J, 2.5, recs, 1) is None
+    rec = recs[1]
+    assert rec.closest_object == "table" and rec.flags == ("held",)
     np.testing.assert_array_equal(rec.importance, np.arange(5.0))
     assert np.isnan(rec.targets_P).all()  # wrong shape: NaN
     np.testing.assert_array_equal(rec.targets_O, np.zeros((5, 3)))
     assert rec.time_ms_total == 2.5 and rec.diagnostics["closest_object"] == "table"
+    assert recs[0].diagnostics == {} and recs[-1].flags == () and len(recs[1:]) == 2
+    # a held frame takes the last good one's pose, closest object and importance, not targets
+    recs.hold(2, 1, "bad_output", 0.7)
+    held = recs[2]
+    assert held.flags == ("bad_output", "held") and held.closest_object == "table"
+    np.testing.assert_array_equal(held.importance, np.arange(5.0))
+    assert np.isnan(held.targets_O).all() and held.time_ms_total == 0.7
+    np.testing.assert_array_equal(held.rotations, rec.rotations)
 
 
 class _Reuser:
