@@ -39,7 +39,11 @@ Where it applies: weight w = smoothstep(s_u / FOOTPRINT_FADE_M), so a foot the u
 inside a local footprint (onto a stool, under a table) keeps the mapping, fading in as it
 leaves; the root's weight is also multiplied by both feet's, so a user standing at a table with
 the feet under its top keeps the mapping of the root too. Pieces are applied in order, each to
-the target the previous ones left.
+the target the previous ones left; where two pieces stand closer remotely than the user's
+clearances allow, the correction is then scaled back to the largest part that leaves every
+piece at least min(its r, the F_P target's distance): a push never takes a target nearer
+another piece than F_P put it (held-out room 6, sofa and stool 0.84 m apart locally, ~0.15 m
+remotely: the stool's push took a thigh 9.9 cm into the sofa).
 
 Glossary: ``rects`` (n, 6) per object: centre x, y, unit axis u (x, y), half extents along u
 and along v = (-u_y, u_x), m; ``joints`` (K,) rows of the 5 key-joint targets pushed (3, 4 the
