@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from adapter.arm_swing import ArmSwing
 from adapter.clearance import LimbClearance
 from adapter.config import AdapterConfig
 from adapter.errors import AdapterError
@@ -131,6 +132,8 @@ class Adapter:
         self.tips = Tips.of(km, self.joints.effectors)
         self.clearance = LimbClearance(cfg, km, roles, self.joints, self.remote_scene,
                                        self.local_scene)
+        self.arm_swing = ArmSwing(cfg, km, roles, self.joints, self.remote_scene,
+                                  self.local_scene)
         self.ws = Workspace(km, self.joints)
         self.blend = TemporalBlend(km.n_joints)
         self.guard = StreamGuard(km.n_joints, cfg.teleport_distance, cfg.teleport_accept,
@@ -146,6 +149,7 @@ class Adapter:
         self.ws.clear_warm_starts()
         self.blend.reset()
         self.footprints.reset()
+        self.arm_swing.reset()
         self.guard.reset()
         self._last_heading = np.array([1.0, 0.0])
         self._last_good: AvatarFrame | None = None
@@ -207,6 +211,7 @@ class Adapter:
             self.ws.clear_warm_starts()
             self.blend.reset()
             self.footprints.reset()
+            self.arm_swing.reset()
         if verdict.fault is not None:
             held = held_pose(verdict.fault, self._last_good, self.km.n_joints)
             ms = 1e3 * (time.perf_counter() - t_start)
@@ -239,6 +244,7 @@ class Adapter:
         # Sec. 7: M_init, the user pose with the root at its F_P target, yaw-rotated
         Rz = initial_pose(ws, jt.root, yaw)
         root_init = targets_P[0].copy()
+        self.arm_swing(ws, root_init, omega[1:3], dt)  # beyond the paper (adapter/arm_swing.py)
         clock.lap("targets")
 
         tmp = temporal_sw(cfg, dt)

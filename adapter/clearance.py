@@ -89,7 +89,7 @@ def rotvecs_to_mats(v: np.ndarray) -> np.ndarray:
     return np.eye(3)[None] + a[:, None, None] * K + b[:, None, None] * (K @ K)
 
 
-def _hand_direction(km: KinematicModel, hand: int) -> np.ndarray:
+def hand_direction(km: KinematicModel, hand: int) -> np.ndarray:
     """Unit direction (3,) in the hand's frame from the wrist towards the fingers: the mean of
     its children's offsets, else its End Site, else its own offset (-z if all vanish), as the
     bench probe aims its hand capsule."""
@@ -139,7 +139,7 @@ class LimbClearance:
         r_hand, l_hand = cfg.hand_capsule
         for k in (0, 1):  # the hand beyond the wrist (the probe's hand capsule)
             h = int(r.hand[k])
-            d = _hand_direction(km, h)
+            d = hand_direction(km, h)
             n = math.ceil(CLEAR_DENSITY * l_hand / r_hand) if l_hand > 0 else 0
             for i in range(1, n + 1):
                 joint.append(h)

@@ -25,7 +25,8 @@ from numba import njit
 
 from adapter.distances import CompiledGeoms, _object_sd
 
-__all__ = ["bone_points_into", "cutting_mask", "hinges_into", "stack_rooms", "CARRY_BIT"]
+__all__ = ["bone_points_into", "cutting_mask", "hinges_into", "overlapping", "stack_rooms",
+           "CARRY_BIT"]
 
 #: bit of ``cutting_mask``'s result set when a limb still carries a clearance correction
 CARRY_BIT = 16
@@ -75,12 +76,18 @@ def _near_objects(pts, sel, bounds):
             for a in range(3):
                 plo[a] = min(plo[a], pts[k, a])
                 phi[a] = max(phi[a], pts[k, a])
+    return overlapping(plo, phi, bounds)
+
+
+@njit(cache=True, inline="always")
+def overlapping(lo, hi, bounds):
+    """Indices (ascending) of the boxes bounds (n, 2, 3) that overlap the box lo..hi (3,)."""
     out = np.empty(bounds.shape[0], dtype=np.int64)
     n = 0
     for c in range(bounds.shape[0]):
-        if (bounds[c, 0, 0] <= phi[0] and bounds[c, 1, 0] >= plo[0] and bounds[c, 0, 1] <= phi[1]
-                and bounds[c, 1, 1] >= plo[1] and bounds[c, 0, 2] <= phi[2]
-                and bounds[c, 1, 2] >= plo[2]):
+        if (bounds[c, 0, 0] <= hi[0] and bounds[c, 1, 0] >= lo[0] and bounds[c, 0, 1] <= hi[1]
+                and bounds[c, 1, 1] >= lo[1] and bounds[c, 0, 2] <= hi[2]
+                and bounds[c, 1, 2] >= lo[2]):
             out[n] = c
             n += 1
     return out[:n]

@@ -198,6 +198,19 @@ class AdapterConfig:
     # Beyond the paper (issue #16): the most the footprint correction changes per second (m/s),
     # 8 mm a frame at 120 fps: a target crossing a footprint's core slides instead of jumping.
     footprint_rate: float = 1.0
+    # Beyond the paper (issue #16, "arms while walking"): narrow the arm swing before an arm
+    # reaches furniture the user's did not (adapter/arm_swing.py, docs/DESIGN.md): each arm's
+    # points in M_init (Sec. 7) are swept along the heading over +-arm_swing_reach (m) with a
+    # cosine window; where the remote room leaves them less than their bone radius +
+    # arm_swing_margin (m), beyond what the local room left the user's, the arm is adducted
+    # about the heading through its shoulder by the least angle that clears them, followed
+    # smoothly (C1) with no arm point faster than arm_swing_rate (m/s); the points are also
+    # swept along their own motion over arm_swing_lead (s; 0 = heading only). False = paper.
+    arm_swing: bool = True
+    arm_swing_reach: float = 0.5
+    arm_swing_margin: float = 0.02
+    arm_swing_rate: float = 0.6
+    arm_swing_lead: float = 0.25
     # Streaming faults: a root jump larger than this (m) between frames is a teleport (held);
     # after ``teleport_accept`` consecutive consistent frames the new place is accepted.
     teleport_distance: float = 1.0
@@ -218,7 +231,7 @@ class AdapterConfig:
             raise ConfigError(f"config: refine_mode must be one of {REFINE_MODES}, "
                               f"got {self.refine_mode!r}")
         positive = ("beta", "delta_root", "delta_end_effector", "limb_clearance_rate",
-                    "delta_mid_limb", "footprint_rate")
+                    "delta_mid_limb", "footprint_rate", "arm_swing_reach", "arm_swing_rate")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -237,7 +250,7 @@ class AdapterConfig:
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
                   "lambda_clearance", "lambda_clearance_ref", "solver_tol",
                   "limb_clearance_lead", "lambda_mid_limb", "footprint_margin",
-                  "reach_walking_feet")
+                  "reach_walking_feet", "arm_swing_margin", "arm_swing_lead")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):

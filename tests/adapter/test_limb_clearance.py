@@ -142,12 +142,13 @@ def test_compiled_clearance_equals_the_numpy_loops_on_generated_clips(skel) -> N
 def test_compiled_clearance_equals_the_numpy_loops_on_a_cmu_clip(cmu_dir, lead) -> None:
     """05_01 through the corridor pair, the frames where its arms swing past the cabinets
     (the clearance cuts in from frame 246 to 317), with and without anticipation
-    (limb_clearance_lead), the hands cleared too: the same poses within 1e-9 m."""
+    (limb_clearance_lead), the hands cleared too, the arm-swing narrowing off (it leaves the
+    clearance little to do there): the same poses within 1e-9 m."""
     from bench.pipeline import load_pair_arg, prepare_clip
 
     pair = load_pair_arg("corridor")
     motion = prepare_clip(cmu_dir / "05_01.bvh", pair).motion.slice(220, 340)
-    cfg = AdapterConfig(limb_clearance_lead=lead, hand_capsule=HAND)
+    cfg = AdapterConfig(limb_clearance_lead=lead, hand_capsule=HAND, arm_swing=False)
     fast, ref, cutting = _compiled_and_numpy(pair, motion, cfg)
     assert cutting >= 40
     np.testing.assert_allclose(fast.positions(), ref.positions(), rtol=0, atol=1e-9)
@@ -182,13 +183,15 @@ def test_the_hand_beyond_the_wrist_is_kept_out_of_the_cabinets(cmu_dir) -> None:
     hand hangs up to 7 cm into cabinet_b (frames 250-292) when only the arm bones are cleared. With
     the hand capsule (AdapterConfig.hand_capsule) the hand is pushed out too, at the clearance's
     rate: fewer deep frames, out before the arm bones alone would be, no joint faster than the user's
-    + 1 cm a frame."""
+    + 1 cm a frame. The arm-swing narrowing (adapter/arm_swing.py) is off: it keeps the hand
+    out of the cabinet before the clearance is needed (tests/adapter/test_arm_swing.py)."""
     from bench.pipeline import load_pair_arg, prepare_clip
 
     pair = load_pair_arg("corridor")
     user = prepare_clip(cmu_dir / "05_01.bvh", pair).motion.slice(200, 320)
     roles = roles_for(user.skeleton)
-    cfg = AdapterConfig(hand_capsule=HAND, footprint_margin=0.0)  # the clearance alone
+    cfg = AdapterConfig(hand_capsule=HAND, footprint_margin=0.0,  # the clearance alone
+                        arm_swing=False)
     off = Adapter(pair, user.skeleton, roles, cfg.replace(hand_capsule=(0.018, 0.0))).run(user)
     on = Adapter(pair, user.skeleton, roles, cfg).run(user)
     d_off, d_on = hand_depth(off, roles, pair.remote), hand_depth(on, roles, pair.remote)
