@@ -63,10 +63,7 @@ def depth_candidates(gx, gm, fpos, frot, frb, flo, fhi, arb, ext, rad, tol):
     apart than ``tol`` (m)."""
     n, G = gx.shape[0], gx.shape[1]
     J = fpos.shape[0]
-    cap = 1024
-    f_out = np.empty(cap, np.int64)
-    g_out = np.empty(cap, np.int64)
-    j_out = np.empty(cap, np.int64)
+    rows = np.empty((1024, 3), np.int64)
     m = 0
     for t in range(n):
         for g in range(G):
@@ -79,20 +76,18 @@ def depth_candidates(gx, gm, fpos, frot, frb, flo, fhi, arb, ext, rad, tol):
                     continue
                 if _box_separation(gx, gm, t, g, fpos, frot, flo, fhi, j, ext, rad) >= tol:
                     continue
-                if m == cap:
-                    cap *= 2
-                    f_out = _grow(f_out, cap)
-                    g_out = _grow(g_out, cap)
-                    j_out = _grow(j_out, cap)
-                f_out[m], g_out[m], j_out[m] = t, g, j
+                if m == len(rows):
+                    rows = _grow(rows)
+                rows[m, 0], rows[m, 1], rows[m, 2] = t, g, j
                 m += 1
-    return f_out[:m], g_out[:m], j_out[:m]
+    return rows[:m, 0].copy(), rows[:m, 1].copy(), rows[:m, 2].copy()
 
 
 @njit(cache=True)
-def _grow(a, cap):
-    out = np.empty(cap, a.dtype)
-    out[:len(a)] = a
+def _grow(a):
+    """``a`` (n, ...) in an array of twice the rows."""
+    out = np.empty((2 * a.shape[0],) + a.shape[1:], a.dtype)
+    out[:a.shape[0]] = a
     return out
 
 
@@ -110,11 +105,8 @@ def distance_candidates(gx, gm, kl, keys, cols, fpos, frot, frb, flo, fhi, arb, 
     n = gx.shape[0]
     K, J = kl.shape[0], fpos.shape[0]
     n_obj = key_dist.shape[2]
-    cap = 1024
-    t_out = np.empty(cap, np.int64)
-    g_out = np.empty(cap, np.int64)
-    j_out = np.empty(cap, np.int64)
-    b_out = np.empty(cap, np.float64)
+    rows = np.empty((1024, 3), np.int64)  # (t, geom, furniture)
+    bound = np.empty(1024)
     starts = np.empty(n * 5 * max(n_obj, 1) + 1, np.int64)
     m = 0
     n_groups = 0
@@ -141,22 +133,19 @@ def distance_candidates(gx, gm, kl, keys, cols, fpos, frot, frb, flo, fhi, arb, 
                         lb = max(gap, sep) - tol
                         if lb >= dm:
                             continue
-                        if m == cap:
-                            cap *= 2
-                            t_out = _grow(t_out, cap)
-                            g_out = _grow(g_out, cap)
-                            j_out = _grow(j_out, cap)
-                            b_out = _grow(b_out, cap)
+                        if m == len(bound):
+                            rows, bound = _grow(rows), _grow(bound)
                         # insertion into the group, nearest first (stable for equal bounds)
                         q = m
-                        while q > first and b_out[q - 1] > lb:
-                            t_out[q], g_out[q], j_out[q], b_out[q] = (
-                                t_out[q - 1], g_out[q - 1], j_out[q - 1], b_out[q - 1])
+                        while q > first and bound[q - 1] > lb:
+                            rows[q] = rows[q - 1]
+                            bound[q] = bound[q - 1]
                             q -= 1
-                        t_out[q], g_out[q], j_out[q], b_out[q] = t, g, j, lb
+                        rows[q, 0], rows[q, 1], rows[q, 2], bound[q] = t, g, j, lb
                         m += 1
                 if m > first:
                     starts[n_groups] = first
                     n_groups += 1
     starts[n_groups] = m
-    return t_out[:m], g_out[:m], j_out[:m], b_out[:m], starts[:n_groups + 1]
+    return (rows[:m, 0].copy(), rows[:m, 1].copy(), rows[:m, 2].copy(), bound[:m].copy(),
+            starts[:n_groups + 1].copy())

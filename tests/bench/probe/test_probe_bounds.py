@@ -11,40 +11,22 @@ import pytest
 from adapter.motion.roles import roles_for
 from bench.probe.depth import ExactDepth
 from bench.probe.probe import Probe
+from tests.bench.probe.test_depth import XML as DEPTH_XML
+from tests.bench.probe.test_depth import _place
 
-XML = """
-<mujoco>
-  <asset>
-    <mesh name="wedge" vertex="0 -0.5 0  1 -0.5 0  0 -0.5 1  0 0.5 0  1 0.5 0  0 0.5 1"/>
-  </asset>
-  <worldbody>
-    <geom name="floor" type="plane" size="5 5 0.1"/>
-    <body name="table" pos="0 0 0.75" euler="0 0 30">
-      <geom name="top" type="box" size="0.6 0.4 0.02"/>
+# test_depth's scene (a table, a mesh wedge, a cylinder stool; capsule, box and ball probes) and
+# a turned desk, a sphere and a tilted capsule: every furniture kind the exact depth handles
+XML = DEPTH_XML.replace("  </worldbody>", """    <body name="desk" pos="0 2 0.75" euler="0 0 30">
+      <geom name="desk" type="box" size="0.6 0.4 0.02"/>
     </body>
-    <body name="wedge" pos="1.2 0 0.2">
-      <geom name="wedge" type="mesh" mesh="wedge"/>
+    <body name="globe" pos="2 1 0.5"><geom name="globe" type="sphere" size="0.15"/></body>
+    <body name="rail" pos="-2 -1 0.5" euler="40 0 0">
+      <geom name="rail" type="capsule" size="0.05 0.3"/>
     </body>
-    <body name="stool" pos="-1 0 0.45">
-      <geom name="seat" type="cylinder" size="0.2 0.03"/>
-    </body>
-    <body name="ball" pos="0 1 0.5">
-      <geom name="ball" type="sphere" size="0.15"/>
-    </body>
-    <body name="cap" pos="0 -1 0.5" euler="40 0 0">
-      <geom name="cap" type="capsule" size="0.05 0.3"/>
-    </body>
-    <body name="p1" pos="0 0 3"><freejoint/>
-      <geom name="pcap" type="capsule" size="0.04 0.12" contype="2" conaffinity="1"/></body>
-    <body name="p2" pos="0 0 3"><freejoint/>
-      <geom name="pbox" type="box" size="0.1 0.05 0.035" contype="2" conaffinity="1"/></body>
-    <body name="p3" pos="0 0 3"><freejoint/>
-      <geom name="pball" type="sphere" size="0.06" contype="2" conaffinity="1"/></body>
-  </worldbody>
-</mujoco>
-"""
-FURNITURE = ("top", "wedge", "seat", "ball", "cap")
-PROBES = ("pcap", "pbox", "pball")
+  </worldbody>""")
+FURNITURE = ("top", "wedge", "seat", "desk", "globe", "rail")
+PROBES = ("cap", "box", "ball")  # bodies probe, probe2, probe3
+BODIES = ("probe", "probe2", "probe3")
 
 
 @pytest.fixture(scope="module")
@@ -52,16 +34,10 @@ def scene():
     m = mujoco.MjModel.from_xml_string(XML)
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
-    col = np.full(m.ngeom, -1)
-    for k, name in enumerate(FURNITURE):
-        col[m.geom(name).id] = 1 + k
-    probes = np.array([m.geom(n).id for n in PROBES])
+    col = np.full(m.ngeom, -1)  # object k + 1 per furniture geom (one geom an object)
+    col[[m.geom(name).id for name in FURNITURE]] = np.arange(1, len(FURNITURE) + 1)
+    probes = np.array([m.geom(name).id for name in PROBES])
     return m, d, ExactDepth(m, d, probes, col), probes
-
-
-def _pose(m, d, body: str, pos, quat) -> None:
-    a = m.jnt_qposadr[m.body_jntadr[m.body(body).id]]
-    d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = pos, quat
 
 
 def _separation(m, d, ex, probes, j: int) -> float:
@@ -85,32 +61,28 @@ def _numpy_separation(ex, gx, gm, g, j) -> np.ndarray:
 
 
 def test_separation_of_a_capsule_above_a_table_is_its_gap(scene):
-    """Known answers: a vertical capsule (radius 0.04, half-length 0.12) centred 0.30 m above the
-    top face (z 0.77) of the table has its lowest point 0.14 m above it; moved out beyond an
-    edge, the boxes' distance is the length of the gap vector."""
+    """Known answers on the desk (turned 30 deg; top face at z 0.77): an upright capsule
+    (radius 0.05, half-length 0.15) centred 0.30 m above it has its lowest point 0.10 m above
+    it; moved out beyond an edge, the boxes' distance is the length of the gap vector."""
     m, d, ex, probes = scene
-    _pose(m, d, "p1", (0.0, 0.0, 0.77 + 0.30), (1, 0, 0, 0))
-    mujoco.mj_kinematics(m, d)
-    j = int(np.flatnonzero(ex.furn == m.geom("top").id)[0])
-    sep = _separation(m, d, ex, probes, j)
-    assert sep == pytest.approx(0.30 - 0.16, abs=1e-12)
+    j = int(np.flatnonzero(ex.furn == m.geom("desk").id)[0])
+    R = ex.furn_rot[j]
+    _place(m, d, "probe", ex.furn_pos[j] + R @ (0.0, 0.0, 0.02 + 0.30), R)
+    assert _separation(m, d, ex, probes, j) == pytest.approx(0.30 - 0.20, abs=1e-12)
     dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
-    assert dist == pytest.approx(0.14, abs=1e-9)
-    # beyond a corner of the top (table frame: x 0.6, y 0.4), 0.3 m out along x and 0.14 m up:
-    # the boxes are sqrt(0.30^2 + 0.14^2) apart; the capsule (rounded end) is farther: its lower
-    # segment end (0.94, 0, 0.20) to the top's edge (x 0.6, z 0.02), minus the radius
-    _pose(m, d, "p1", ex.furn_pos[j] + ex.furn_rot[j] @ (0.6 + 0.04 + 0.30, 0.0, 0.02 + 0.16 + 0.14),
-          (1, 0, 0, 0))
-    mujoco.mj_kinematics(m, d)
-    sep = _separation(m, d, ex, probes, j)
-    assert sep == pytest.approx(np.hypot(0.30, 0.14), abs=1e-12)
+    assert dist == pytest.approx(0.10, abs=1e-9)
+    # beyond the top's edge at x 0.6 (desk frame), 0.30 m out along x and 0.14 m up: the boxes
+    # are sqrt(0.30^2 + 0.14^2) apart; the capsule (rounded end) is farther: its lower segment
+    # end (0.95, 0, 0.21) to the edge (x 0.6, z 0.02), minus the radius
+    _place(m, d, "probe", ex.furn_pos[j] + R @ (0.6 + 0.05 + 0.30, 0.0, 0.02 + 0.20 + 0.14), R)
+    assert _separation(m, d, ex, probes, j) == pytest.approx(np.hypot(0.30, 0.14), abs=1e-12)
     dist = mujoco.mj_geomDistance(m, d, int(probes[0]), int(ex.furn[j]), 1.0, None)
-    assert dist == pytest.approx(np.hypot(0.34, 0.18) - 0.04, abs=1e-9)
+    assert dist == pytest.approx(np.hypot(0.35, 0.19) - 0.05, abs=1e-9)
 
 
 def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
-    """Random poses of a capsule, a box and a ball around five furniture shapes (box, mesh,
-    cylinder, sphere, capsule): MuJoCo's distance is never below the separation, a pair with a
+    """Random poses of a capsule, a box and a ball around six furniture shapes (two boxes, a
+    mesh, a cylinder, a sphere, a capsule): MuJoCo's distance is never below the separation, a pair with a
     positive separation has zero exact depth, and the compiled separation is numpy's within
     1e-12 m."""
     m, d, ex, probes = scene
@@ -119,10 +91,10 @@ def test_separation_bounds_mujoco_distance_and_rules_out_penetration(scene):
     checked = touching = 0
     for _ in range(400):
         centre = ex.furn_pos[rng.integers(J)] + rng.uniform(-0.5, 0.5, 3)
-        for b in ("p1", "p2", "p3"):
-            q = rng.normal(size=4)
-            _pose(m, d, b, centre + rng.uniform(-0.1, 0.1, 3), q / np.linalg.norm(q))
-        mujoco.mj_kinematics(m, d)
+        for b in BODIES:
+            q, R = rng.normal(size=4), np.empty(9)
+            mujoco.mju_quat2Mat(R, q / np.linalg.norm(q))
+            _place(m, d, b, centre + rng.uniform(-0.1, 0.1, 3), R.reshape(3, 3))
         gx, gm = d.geom_xpos[probes][None], d.geom_xmat[probes][None]
         depth = ex.depths(gx, gm, J)[0]
         g, j = (a.ravel() for a in np.meshgrid(np.arange(G), np.arange(J), indexing="ij"))
