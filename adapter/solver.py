@@ -46,7 +46,7 @@ from adapter.residuals import (
 )
 
 __all__ = ["Chain", "ClearanceTerms", "LMSettings", "LimbTerms", "LimbWork", "PointTerms",
-           "PoseBuffers", "ReachTerms", "Regularisation", "Unknowns", "limb_work", "lm_work",
+           "PoseBuffers", "ReachTerms", "Regularisation", "Unknowns", "limb_views", "limb_work", "lm_work",
            "no_clearance", "solve_limbs", "solve_limbs_t", "solve_lm", "solve_stage", "solve_stage_clear"]
 
 
@@ -148,7 +148,7 @@ def solve_stage_clear(chain: Chain, unk: Unknowns, pts: PointTerms, rch: ReachTe
 
 def solve_limbs(chain: Chain, root: np.ndarray, limbs: LimbTerms, pose_sw: float,
                 temporal_sw: float, x: np.ndarray, x_prev: np.ndarray, lm: LMSettings,
-                work: LimbWork, out: PoseBuffers, info: np.ndarray) -> None:
+                work: tuple[np.ndarray, np.ndarray], out: PoseBuffers, info: np.ndarray) -> None:
     """Sec. 7.3: the limbs one after the other (independent chains) in one compiled call.
 
     ``limbs`` holds each limb's two joints, end effector, the targets and square-root weights
@@ -162,11 +162,12 @@ def solve_limbs(chain: Chain, root: np.ndarray, limbs: LimbTerms, pose_sw: float
     holds every work array, so a call allocates nothing of size.
     """
     solve_limbs_t(tuple(chain), root, tuple(limbs), pose_sw, temporal_sw, x, x_prev, tuple(lm),
-                  tuple(work), tuple(out), info, np.zeros(3))
+                  work, tuple(out), info, np.zeros(3))
 
 
 class LimbWork(NamedTuple):
-    """The work arrays of ``solve_limbs``, allocated once (``limb_work``) and reused per frame."""
+    """The work arrays of ``solve_limbs`` (views of ``limb_work``'s buffers, ``limb_views``),
+    allocated once and reused per frame."""
 
     Rl0: np.ndarray          # (J, 3, 3) start rotations (only the varied joints are read)
     moved: np.ndarray        # (M,) int64, each limb's ``term_joints`` one after the other
@@ -182,9 +183,12 @@ class LimbWork(NamedTuple):
     lm: tuple                # ``lm_work`` of a limb's 6 unknowns and 3 point terms
 
 
-def limb_work(chain: Chain, limb_joints: np.ndarray, effectors: np.ndarray) -> LimbWork:
-    """``LimbWork`` for the limbs ``limb_joints`` (L, 2) with end effectors ``effectors`` (L,)
-    of a skeleton (built once per adapter; ``solve_limbs`` must get the same limbs)."""
+def limb_work(chain: Chain, limb_joints: np.ndarray, effectors: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The work arrays of ``solve_limbs`` for the limbs ``limb_joints`` (L, 2) with end effectors
+    ``effectors`` (L,) of a skeleton, packed in two buffers (int64, float64; built once per
+    adapter, ``solve_limbs`` must get the same limbs): its dispatch then types two arrays, not
+    the ~20 of ``LimbWork`` (``limb_views`` names the parts, in that order)."""
     limb_joints = np.ascontiguousarray(limb_joints, dtype=np.int64)
     anc, e_i = chain.ancestor, np.zeros(0, dtype=np.int64)
     L = len(limb_joints)
@@ -194,11 +198,42 @@ def limb_work(chain: Chain, limb_joints: np.ndarray, effectors: np.ndarray) -> L
                          np.array([effectors[k], limb_joints[k, 1]], dtype=np.int64), e_i, e_i)
              for k in range(L)]
     moved_all = [moved_joints(anc, limb_joints[k]) for k in range(L)]
+    (mv, mv_start), (ma, ma_start) = _runs(moved), _runs(moved_all)
+    ints = np.concatenate([mv_start, ma_start, np.zeros(3, dtype=np.int64), mv, ma])
     n = 3 * limb_joints.shape[1]
+    m = 3 * 3 + 2 * n
     J = chain.parents.shape[0]
-    return LimbWork(np.zeros((J, 3, 3)), *_runs(moved), *_runs(moved_all),
-                    np.zeros(3, dtype=np.int64), np.zeros((3, 3)), np.zeros(3), np.zeros(3),
-                    np.zeros((3, 3)), np.zeros((3, 3)), lm_work(n, 3 * 3 + 2 * n))
+    return ints.astype(np.int64), np.zeros(sum(_limb_float_sizes(J, n, m)))
+
+
+@njit(cache=True)
+def _limb_float_sizes(J, n, m):
+    """Sizes of the float parts of ``LimbWork`` in ``limb_work``'s buffer: Rl0, pt_target,
+    pt_sw, root, E, Jr, then ``lm_work``'s r, Jc, zero, cur, rc, trial, H, g, L, dx."""
+    return (9 * J, 9, 3, 3, 9, 9, m, m * n, n, n, m, n, n * n, n, n * n, n)
+
+
+@njit(cache=True)
+def limb_views(ints, floats, J, L, n, m):
+    """``LimbWork`` as views of ``limb_work``'s buffers for J joints, L limbs, n unknowns and m
+    residual rows a limb."""
+    ms, ma = ints[0:L + 1], ints[L + 1:2 * L + 2]
+    o = 2 * L + 2
+    pt_joint = ints[o:o + 3]
+    o += 3
+    moved = ints[o:o + ms[L]]
+    moved_all = ints[o + ms[L]:o + ms[L] + ma[L]]
+    sizes = _limb_float_sizes(J, n, m)
+    f = []
+    o = 0
+    for sz in sizes:
+        f.append(floats[o:o + sz])
+        o += sz
+    lm = (f[6], f[7].reshape((m, n)), f[8], f[9], f[10], f[11], f[12].reshape((n, n)), f[13],
+          f[14].reshape((n, n)), f[15])
+    return LimbWork(f[0].reshape((J, 3, 3)), moved, ms, moved_all, ma, pt_joint,
+                    f[1].reshape((3, 3)), f[2], f[3], f[4].reshape((3, 3)), f[5].reshape((3, 3)),
+                    lm)
 
 
 def _runs(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -411,7 +446,9 @@ def solve_limbs_t(chain_t, root, limbs_t, pose_sw, temporal_sw, x, x_prev, lm_t,
     them as tuples (adapter.stages: no conversion per frame); total (3,) = info summed over the
     limbs (iterations, energy at x = 0, at the solution)."""
     chain, limbs, lm, out = Chain(*chain_t), LimbTerms(*limbs_t), LMSettings(*lm_t), PoseBuffers(*out_t)
-    w = LimbWork(*work_t)
+    n = 3 * limbs.joints.shape[1]
+    w = limb_views(work_t[0], work_t[1], chain.parents.shape[0], limbs.joints.shape[0], n,
+                   3 * 3 + 2 * n)
     e_v = np.zeros(0)
     e_p = np.zeros((0, 3))
     e_b = np.zeros(0, dtype=np.bool_)

@@ -89,7 +89,7 @@ class Workspace:
     ``limb_targets`` (4, 2, 3), ``limb_sw`` (4, 2), ``mid_target`` (4, 3), ``mid_sw`` (4,),
     ``limb_active`` (4,), ``limb_info`` (4, 3), ``limb_total`` (3,) (its sum over the limbs),
     ``x_limb_prev`` (4, 6) (the warm starts the limb stage began from) and ``limb_work`` (the
-    limb solver's work arrays, adapter.solver.limb_work, as a plain tuple).
+    limb solver's work arrays packed in two buffers, adapter.solver.limb_work).
     ``out`` / ``out_limb`` name the solver's output buffers (Rl, pos, Rw, info / scratch info);
     ``Rz`` (3, 3) the yaw of M_init, ``root1`` (3,) the root stage's solution (m).
     """
@@ -128,7 +128,7 @@ class Workspace:
         self.out_limb_t = tuple(self.out_limb)
         self.out_t = tuple(self.out)  # as the compiled stages take it (plain tuple: fast dispatch)
         # solve_limbs' work arrays (allocated here once)
-        self.limb_work = tuple(limb_work(km.chain, joints.limb_joints, joints.effectors))
+        self.limb_work = limb_work(km.chain, joints.limb_joints, joints.effectors)
         self.limb_total = np.zeros(3)  # the limb stage's info summed over the limbs
 
     def clear_warm_starts(self) -> None:
