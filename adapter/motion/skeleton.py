@@ -9,7 +9,7 @@ Forward kinematics: p_j = p_parent + R_parent @ offset_j, R_j = R_parent @ R_loc
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
@@ -161,16 +161,20 @@ class Motion:
         """Drop the first ``n`` frames (the CMU T-pose is frame 0)."""
         return self.slice(n)
 
-    def positions(self) -> np.ndarray:
+    def positions(self, joints: Sequence[int] | None = None) -> np.ndarray:
         """World joint positions (F, J, 3), metres; FK ``POSITIONS_BLOCK_FRAMES`` frames at a
         time (a long clip's (F, J, 3, 3) rotation temporaries are never all held; each frame's
-        arithmetic is the same, so are the values)."""
+        arithmetic is the same, so are the values). ``joints``: only those (F, len(joints), 3),
+        in that order (a plot of the root and feet of an hour-long clip holds 3 joints, not 43)."""
         F, B = len(self), POSITIONS_BLOCK_FRAMES
+        sel = slice(None) if joints is None else np.asarray(joints, dtype=np.int64)
         if F <= B:
-            return fk(self.skeleton, self.root_pos, self.rotations)[0]
-        out = np.empty((F, self.skeleton.n_joints, 3))
+            return fk(self.skeleton, self.root_pos, self.rotations)[0][:, sel]
+        n = self.skeleton.n_joints if joints is None else len(sel)
+        out = np.empty((F, n, 3))
         for s in range(0, F, B):
-            out[s:s + B] = fk(self.skeleton, self.root_pos[s:s + B], self.rotations[s:s + B])[0]
+            out[s:s + B] = fk(self.skeleton, self.root_pos[s:s + B],
+                              self.rotations[s:s + B])[0][:, sel]
         return out
 
 

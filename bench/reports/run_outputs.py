@@ -6,6 +6,7 @@ import csv
 import json
 import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -37,7 +38,12 @@ def write_outputs(result: AdaptResult, clip: LoadedClip, pair, roles, out: str |
         with od.atomic(prefix + "frames.csv") as tmp:
             _write_frames_csv(result.per_frame, len(result.avatar), result.avatar.fps, tmp)
         with od.atomic(prefix + "paths.png") as tmp, od.atomic(prefix + "paths.json") as tmpj:
-            plot_paths(pair, clip.motion.positions(), result.avatar.positions(), roles, tmp,
+            # the plot draws the root and the feet: FK keeps only those three joints (a long
+            # clip's two full (F, J, 3) position arrays were adapt's peak, ~40 MB each per 40k
+            # frames); plot_paths reads .root and .foot, here rows 0 and 1, 2
+            keep = (roles.root, *roles.foot)
+            plot_paths(pair, clip.motion.positions(keep), result.avatar.positions(keep),
+                       SimpleNamespace(root=0, foot=(1, 2)), tmp,
                        title=f"{clip.name}: {pair.name}, {result.metrics['method']}",
                        per_frame=result.per_frame, fps=result.avatar.fps, json_path=tmpj)
     return od.root / prefix if prefix else od.root
