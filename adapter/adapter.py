@@ -152,6 +152,7 @@ class Adapter:
         self.arm_swing.reset()
         self.guard.reset()
         self._last_heading = np.array([1.0, 0.0])
+        self._last_yaw: float | None = None
         self._last_good: AvatarFrame | None = None
         self.history.clear()
 
@@ -239,6 +240,7 @@ class Adapter:
         # Sec. 5.1 / 5.2: global placement by F_P (root, yaw) and the key-joint targets
         key_pos = self._user_pose(frame)
         c, omega, _, targets_P, yaw, targets_O = self._targets(key_pos, flags)
+        yaw = self._limit_yaw(yaw, dt)  # beyond the paper (issue #16)
         self.footprints(key_pos, targets_P, dt)  # beyond the paper (issue #16)
         c_name = None if c is None else self.object_names[c]
         # Sec. 7: M_init, the user pose with the root at its F_P target, yaw-rotated
@@ -322,6 +324,17 @@ class Adapter:
         dr, de = self._deltas[c]
         omega = importance(d_key, np.array([dr, de, de, de, de]), self.config.falloff)
         return c, omega, d_key
+
+    def _limit_yaw(self, yaw: float, dt: float) -> float:
+        """The avatar's yaw offset (rad, Sec. 5.1 Eq. 7) changed by at most yaw_rate_max dt."""
+        rate = self.config.yaw_rate_max
+        last = self._last_yaw
+        if rate > 0 and last is not None:
+            d = math.remainder(yaw - last, math.tau)
+            lim = rate * dt
+            yaw = last + min(max(d, -lim), lim)
+        self._last_yaw = yaw
+        return yaw
 
     def _heading(self, flags: list[str]) -> np.ndarray:
         """The user's xy heading (Sec. 5.1 d_hat); the last one if the pelvis faces up/down."""

@@ -171,6 +171,15 @@ class AdapterConfig:
     # beyond the stretched stride 0.63 / 0.97 / 1.03 cm/s at 1 / 0.1 / 0). Feet stepping
     # onto an object (omega_e R^O) keep the paper's full weight.
     reach_walking_feet: float = 0.1
+    # Beyond the paper (issue #16): the most the avatar's yaw offset (Eq. 7: the heading's turn
+    # by F_P, the avatar's yaw less the user's) changes, rad/s; 0 = unlimited (the paper). Near a
+    # piece turned in a small room the floor map's Jacobian swirls (even folds over: `check-pair`)
+    # and the offset swings up to 28-33 rad/s for a few frames: the whole upper body spins, the
+    # elbows move 6 cm a frame more than the user's (tools/heldout_rooms.py room 5). Elsewhere
+    # the offset changes at 0.1 rad/s (median; p99 2.6-4.2 rad/s). 2 rad/s: room 5 joint step
+    # beyond the user's 0.063 -> 0.021 m, jerk 75.1 -> 66.6 (user 62.7); office chair turned
+    # +-60/90 deg at size 0 within 0.1 % of the scores.
+    yaw_rate_max: float = 2.0
     # Bone radii (m) of upper arm, forearm, thigh, shin: copied from the bench probe's capsules
     # (bench.probe.avatar_model.BodyShape; adapter/ must not import bench), so the adapter clears the
     # same limbs the probe measures.
@@ -250,7 +259,7 @@ class AdapterConfig:
                   "refine_soft", "lambda_keep_spine", "limb_clearance_margin",
                   "lambda_clearance", "lambda_clearance_ref", "solver_tol",
                   "limb_clearance_lead", "lambda_mid_limb", "footprint_margin",
-                  "reach_walking_feet", "arm_swing_margin", "arm_swing_lead")
+                  "reach_walking_feet", "arm_swing_margin", "arm_swing_lead", "yaw_rate_max")
         for name in nonneg:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
