@@ -146,15 +146,20 @@ class Adapter:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Forget the stream: warm starts, blend state, fault state, history."""
+        self._restart_temporal()
+        self.guard.reset()
+        self._last_heading = np.array([1.0, 0.0])
+        self._last_good: AvatarFrame | None = None
+        self.history.clear()
+
+    def _restart_temporal(self) -> None:
+        """Forget every state carried from frame to frame (a new stream, or a teleport
+        accepted): the stages' warm starts, the blend, the rate-limited corrections."""
         self.ws.clear_warm_starts()
         self.blend.reset()
         self.footprints.reset()
         self.arm_swing.reset()
-        self.guard.reset()
-        self._last_heading = np.array([1.0, 0.0])
         self._last_yaw: float | None = None
-        self._last_good: AvatarFrame | None = None
-        self.history.clear()
 
     def _warm_up(self) -> None:
         """Load (or compile) the numba kernels and touch every buffer now, not in the first step.
@@ -209,10 +214,7 @@ class Adapter:
         dt, dt_flags = check_dt(dt, self.config.fps)
         verdict = self.guard.check(frame)
         if verdict.restart:  # a teleport accepted: the temporal state starts over
-            self.ws.clear_warm_starts()
-            self.blend.reset()
-            self.footprints.reset()
-            self.arm_swing.reset()
+            self._restart_temporal()
         if verdict.fault is not None:
             held = held_pose(verdict.fault, self._last_good, self.km.n_joints)
             ms = 1e3 * (time.perf_counter() - t_start)

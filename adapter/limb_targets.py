@@ -25,8 +25,8 @@ The importance is that of Sec. 6 taken of the limb's distance to c rather than t
 
 q_i the midpoint of the upper bone and the middle joint, r_i the bone radii (``limb_radii``),
 so a thigh resting on a seat has omega_m = 1 although its knee is 20 cm past the seat's edge;
-a leg counts only as much as its thigh lies on top of the object (ON_TOP_NZ): standing or
-stepping beside a table, the knee is the limb IK's to bend.
+a leg whose foot the user has on the floor (PLANTED_Z_M) counts only as much as its thigh lies
+on top of the object (ON_TOP_NZ): standing beside a table, the knee is the limb IK's to bend.
 The lower bone does not count: a shin brushing a chair's front while the user steps in front of
 it would otherwise give the knee the seat's map (on a raised seat: the knee lifted mid-step,
 the thigh into the seat's edge; measured 1.6 cm). omega_m is continuous in the pose (a minimum

@@ -177,8 +177,8 @@ def root_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
 
     E_g pulls the root to its F_P target with weight lambda_g (1 - omega_root), E_o to its F_O
     target with lambda_o omega_root; E_r keeps each hand and foot target in reach of its limb
-    (F_O targets weighted by omega, the feet's F_P targets by 1 - omega, the latter only with
-    ``reach_walking_feet``: lambda_r_walk). Returns the solved
+    (F_O targets weighted by omega, the feet's F_P targets by (1 - omega) times
+    ``reach_walking_feet``). Returns the solved
     root position (ws.root1), (energy before, after) and the LM iterations; ws.Rl/pos/Rw hold
     the pose. The terms are built and solved in one compiled call.
     """
@@ -196,7 +196,7 @@ def root_stage(cfg: AdapterConfig, km: KinematicModel, joints: BodyJoints, ws: W
 def _root_solve(chain, Rl_init, root_init, omega, tP, tO, root, reach_base, reach_len, lam_g,
                 lam_o, lam_r, lam_r_walk, tmp, max_iter, tol, x_root, out, root1):
     """The terms of ``root_stage`` and their LM solve (x_root in/out); root1 = root_init + u.
-    ``lam_r_walk``: the weight of the feet's F_P reach (lam_r, or 0 without reach_walking_feet)."""
+    ``lam_r_walk``: the weight of the feet's F_P reach (lam_r times reach_walking_feet)."""
     w_root = omega[0]
     pt_joint = np.empty(2, dtype=np.int64)
     pt_joint[0], pt_joint[1] = root, root

@@ -165,16 +165,39 @@ class Motion:
         """World joint positions (F, J, 3), metres; FK ``POSITIONS_BLOCK_FRAMES`` frames at a
         time (a long clip's (F, J, 3, 3) rotation temporaries are never all held; each frame's
         arithmetic is the same, so are the values). ``joints``: only those (F, len(joints), 3),
-        in that order (a plot of the root and feet of an hour-long clip holds 3 joints, not 43)."""
+        in that order, by FK of their chains from the root alone (the feet of a 31-joint CMU
+        skeleton need 9 joints of FK; each joint's arithmetic is :func:`fk`'s, so the values are
+        those of ``positions()[:, joints]``)."""
         F, B = len(self), POSITIONS_BLOCK_FRAMES
-        sel = slice(None) if joints is None else np.asarray(joints, dtype=np.int64)
-        if F <= B:
-            return fk(self.skeleton, self.root_pos, self.rotations)[0][:, sel]
-        n = self.skeleton.n_joints if joints is None else len(sel)
-        out = np.empty((F, n, 3))
+        if joints is None:
+            if F <= B:
+                return fk(self.skeleton, self.root_pos, self.rotations)[0]
+            out = np.empty((F, self.skeleton.n_joints, 3))
+            for s in range(0, F, B):
+                out[s:s + B] = fk(self.skeleton, self.root_pos[s:s + B],
+                                  self.rotations[s:s + B])[0]
+            return out
+        sk = self.skeleton
+        keep = sorted({j for f in joints for j in sk.chain(int(f))})  # the root (0) comes first
+        col = {j: k for k, j in enumerate(keep)}
+        steps = []
+        for idx, par in sk.levels:
+            sel = [k for k, j in enumerate(idx.tolist()) if j in col]
+            if sel:
+                steps.append((np.array([col[int(idx[k])] for k in sel]),
+                              np.array([col[int(par[k])] for k in sel]), sk.offsets[idx[sel]]))
+        want = [col[int(j)] for j in joints]
+        out = np.empty((F, len(want), 3))
         for s in range(0, F, B):
-            out[s:s + B] = fk(self.skeleton, self.root_pos[s:s + B],
-                              self.rotations[s:s + B])[0][:, sel]
+            R_local = quat_to_mat(np.asarray(self.rotations[s:s + B][:, keep], float))
+            n = len(R_local)
+            pos, rot = np.empty((n, len(keep), 3)), np.empty((n, len(keep), 3, 3))
+            pos[:, 0], rot[:, 0] = self.root_pos[s:s + B], R_local[:, 0]
+            for ci, cp, off in steps:
+                Rp = rot[:, cp]
+                pos[:, ci] = pos[:, cp] + (Rp @ off[..., None])[..., 0]
+                rot[:, ci] = Rp @ R_local[:, ci]
+            out[s:s + n] = pos[:, want]
         return out
 
 

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from adapter.motion.rotations import quat_to_mat
-from adapter.motion.skeleton import POSITIONS_BLOCK_FRAMES, Motion, Skeleton
+from adapter.motion.skeleton import Motion, Skeleton
 from adapter.targets import forward_axis_local
 from bench.probe.cache import motion_key, scene_key
 
@@ -90,36 +90,6 @@ def heading_errors_deg(user: Motion, avatar: Motion, floor_map: Any, root: int,
     d_av = facing_directions(avatar, root, hips)
     d_map = mapped_directions(floor_map, np.asarray(user.root_pos, float), d_user)
     return angle_between_deg(d_av, d_map)
-
-
-def chain_positions(motion: Motion, joints: Sequence[int]) -> np.ndarray:
-    """World positions (F, len(joints), 3) m of some joints: adapter.motion.skeleton.fk on their
-    chains from the root only (each joint's arithmetic is fk's, so the values are those of
-    ``motion.positions()[:, joints]``), ``POSITIONS_BLOCK_FRAMES`` frames at a time. The feet
-    of a 31-joint CMU skeleton need 9 joints of FK, not 31."""
-    sk = motion.skeleton
-    keep = sorted({j for f in joints for j in sk.chain(int(f))})  # the root (0) comes first
-    col = {j: k for k, j in enumerate(keep)}
-    steps = []
-    for idx, par in sk.levels:
-        sel = [k for k, j in enumerate(idx.tolist()) if j in col]
-        if sel:
-            steps.append((np.array([col[int(idx[k])] for k in sel]),
-                          np.array([col[int(par[k])] for k in sel]), sk.offsets[idx[sel]]))
-    F, K, B = len(motion), len(keep), POSITIONS_BLOCK_FRAMES
-    out = np.empty((F, len(joints), 3))
-    want = [col[int(j)] for j in joints]
-    for s in range(0, F, B):
-        R_local = quat_to_mat(np.asarray(motion.rotations[s:s + B][:, keep], float))
-        n = len(R_local)
-        pos, rot = np.empty((n, K, 3)), np.empty((n, K, 3, 3))
-        pos[:, 0], rot[:, 0] = motion.root_pos[s:s + B], R_local[:, 0]
-        for ci, cp, off in steps:
-            Rp = rot[:, cp]
-            pos[:, ci] = pos[:, cp] + (Rp @ off[..., None])[..., 0]
-            rot[:, ci] = Rp @ R_local[:, ci]
-        out[s:s + n] = pos[:, want]
-    return out
 
 
 def turning_points(dist: np.ndarray, noise_m: float = APPROACH_NOISE_M
@@ -229,7 +199,7 @@ def user_study(user: Motion, local: Any, roles: Any) -> UserStudy:
     if names:
         sd = np.asarray(local.signed_distance(np.asarray(user.root_pos, float)), float)
         sd = sd.reshape(len(user), len(names))
-    ov = float(foot_overlap(chain_positions(user, list(roles.foot))).mean())
+    ov = float(foot_overlap(user.positions(list(roles.foot))).mean())
     hit = _USER_STUDIES[key] = UserStudy(facing_directions(user, roles.root, roles.hip), sd, ov)
     while len(_USER_STUDIES) > USER_STUDY_CACHE_SIZE:
         _USER_STUDIES.popitem(last=False)
@@ -267,7 +237,7 @@ def study_metrics(user: Motion, avatar: Motion, diagnostics: Sequence[Any], pair
     else:
         onsets = []
     ov_user = us.foot_overlap_frac
-    ov_av = float(foot_overlap(chain_positions(avatar, list(roles.foot))).mean())
+    ov_av = float(foot_overlap(avatar.positions(list(roles.foot))).mean())
     return {
         "avatar": {
             "heading_error_mean_deg": _nanmean(he),

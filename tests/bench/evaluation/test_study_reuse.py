@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import adapter.motion.skeleton as sk
 import bench.evaluation.study_metrics as S
 from adapter.mapping.space import SpaceMapping
 from adapter.motion.roles import roles_for
@@ -16,11 +17,11 @@ from mjcf_scenes.loader import load_pair, pair_dir
 def test_chain_positions_equal_the_whole_fk_in_every_block(cmu_dir, monkeypatch) -> None:
     m = load_clip(cmu_dir / "02_01.bvh").motion
     roles = roles_for(m.skeleton)
-    monkeypatch.setattr(S, "POSITIONS_BLOCK_FRAMES", 64)  # 340 frames: 6 blocks, a short last
+    monkeypatch.setattr(sk, "POSITIONS_BLOCK_FRAMES", 64)  # 340 frames: 6 blocks, a short last
     whole = m.positions()
     for joints in (list(roles.foot), [roles.hand[1], roles.root, roles.foot[0]],
                    list(range(m.skeleton.n_joints))):
-        np.testing.assert_array_equal(S.chain_positions(m, joints), whole[:, joints])
+        np.testing.assert_array_equal(m.positions(joints), whole[:, joints])
 
 
 def test_cached_user_part_gives_the_numbers_of_a_fresh_one(cmu_dir) -> None:
